@@ -20,11 +20,14 @@ ga:
   elite_ratio: 0.25
   seed: 0
 refine:
-  method: adam                # adam | lbfgs | none
-  iterations: 8
+  method: smoothed            # smoothed | adam | lbfgs | none (adam/lbfgs follow jax.grad; see README)
+  iterations: 12
   top_k: 1                    # best distinct GA candidates to refine
-  learning_rate: 0.01
+  learning_rate: 0.02         # Adam step in z = logit(x)
   max_grad_norm: 1.0
+  smoothing_std: 0.01         # smoothed: perturbation std in the normalized box
+  samples: 16                 # smoothed: antithetic pairs per step (33 rollouts a step)
+  seed: 0
 output:
   dir: runs/default
   overwrite: false

@@ -95,7 +95,10 @@ BAD = [
     ("simulation:\n  timestep_s: 0\n", "simulation.timestep_s: must be > 0.0, got 0"),
     ("subject:\n  height_m: .nan\n", "subject.height_m: Input should be a finite number"),
     ("ga:\n  elite_ratio: 1.0\n", "ga.elite_ratio: must be < 1.0, got 1.0"),
-    ("refine:\n  method: sgd\n", "refine.method: must be 'adam', 'lbfgs' or 'none', got 'sgd'"),
+    (
+        "refine:\n  method: sgd\n",
+        "refine.method: must be 'adam', 'lbfgs', 'smoothed' or 'none', got 'sgd'",
+    ),
     ("problem: running\n", "problem: must be 'walking', 'sphere' or 'rastrigin'"),
     ("ga: 5\n", "ga: expected a mapping, got 5"),
     ("output:\n  overwrite: maybe\n", "output.overwrite: expected true or false, got 'maybe'"),

@@ -19,7 +19,7 @@ SPHERE = sphere()  # minimum at 0.3; the start 0.5 is 0.2 away in every coordina
 START_COST = 19 * 0.2**2
 
 
-@pytest.mark.parametrize(("method", "lr"), [("adam", 0.1), ("lbfgs", 0.01)])
+@pytest.mark.parametrize(("method", "lr"), [("adam", 0.1), ("lbfgs", 0.01), ("smoothed", 0.1)])
 def test_refinement_lowers_sphere_cost_tenfold(method, lr):
     result = refine.refine(
         SPHERE, SPHERE.x0, Refine(method=method, iterations=20, learning_rate=lr)
@@ -97,8 +97,47 @@ def test_start_on_the_box_edge_is_finite():
     assert result.cost < float(SPHERE.evaluate(jnp.asarray(x)[None])["cost"][0])
 
 
-def test_checkpoint_round_trip_continues_identically():
-    cfg = Refine(method="lbfgs", iterations=6)
+def staircase(steps: int = 40) -> Objective:
+    """The sphere on a grid: piecewise constant, so `jax.grad` is zero almost everywhere."""
+
+    def cost(x):
+        return jnp.sum((jnp.round(steps * (x - 0.3)) / steps) ** 2, axis=-1)
+
+    @jax.jit
+    def evaluate(x):
+        c = cost(x)
+        return {"cost": c, "walked": c < 1e-3}
+
+    return dataclasses.replace(SPHERE, name="staircase", evaluate=evaluate, smooth_cost=cost)
+
+
+def test_smoothed_gradient_descends_a_staircase_where_autodiff_sees_nothing():
+    objective = staircase()
+    start = float(objective.evaluate(jnp.asarray(objective.x0)[None])["cost"][0])
+    assert start == pytest.approx(19 * 0.2**2, rel=1e-5)
+    autodiff = refine.refine(objective, objective.x0, Refine(method="adam", iterations=5))
+    assert autodiff.history[0]["grad_norm"] == 0.0 and autodiff.cost == pytest.approx(start)
+    cfg = Refine(method="smoothed", iterations=25, learning_rate=0.1, smoothing_std=0.05)
+    smoothed = refine.refine(objective, objective.x0, cfg)
+    assert smoothed.cost < start / 10
+
+
+def test_smoothed_gradient_estimate_is_unbiased_on_a_quadratic():
+    # antithetic pairs cancel every even term of the Taylor series: on a quadratic the estimate's
+    # mean is the exact gradient, and its spread falls as 1/sqrt(samples)
+    cfg = Refine(method="smoothed", samples=4096, smoothing_std=0.01)
+    state = refine.refine_init(SPHERE, SPHERE.x0, cfg)
+    exact = jax.grad(lambda z: SPHERE.smooth_cost(jax.nn.sigmoid(z)))(state.z)
+    g = np.asarray(state.grad)
+    cosine = g @ exact / np.linalg.norm(g) / np.linalg.norm(exact)
+    assert cosine > 0.99
+    assert np.linalg.norm(g) == pytest.approx(float(np.linalg.norm(exact)), rel=0.05)
+    assert float(state.value) == pytest.approx(START_COST + 19 * 0.01**2, rel=0.02)
+
+
+@pytest.mark.parametrize("method", ["lbfgs", "smoothed"])
+def test_checkpoint_round_trip_continues_identically(method):
+    cfg = Refine(method=method, iterations=6)
     state = refine.improve(
         SPHERE, refine.refine_init(SPHERE, SPHERE.x0, cfg), cfg.model_copy(update={"iterations": 2})
     )
@@ -108,4 +147,5 @@ def test_checkpoint_round_trip_continues_identically():
     np.testing.assert_array_equal(a.z, b.z)
     assert int(a.iteration) == int(b.iteration)
     with pytest.raises(ValueError, match="does not match"):
-        refine.from_numpy(refine.to_numpy(state), SPHERE.dim, Refine(method="adam"))
+        other = "adam" if method == "lbfgs" else "lbfgs"
+        refine.from_numpy(refine.to_numpy(state), SPHERE.dim, Refine(method=other))

@@ -89,13 +89,21 @@ class GA(_Section):
 
 
 class Refine(_Section):
-    """Gradient refinement (optax) of the best GA candidates."""
+    """Gradient refinement (optax) of the best GA candidates.
 
-    method: Literal["adam", "lbfgs", "none"] = "adam"
-    iterations: int = Field(8, ge=0, le=100_000)
+    adam / lbfgs follow `jax.grad` of the rollout's cost; smoothed follows, with Adam, the gradient
+    of the cost averaged over Gaussian perturbations (std `smoothing_std` in the normalized box),
+    estimated from `samples` antithetic pairs of rollouts (see `walkopt.refine`).
+    """
+
+    method: Literal["adam", "lbfgs", "smoothed", "none"] = "smoothed"
+    iterations: int = Field(12, ge=0, le=100_000)
     top_k: int = Field(1, ge=1, le=1000)
-    learning_rate: Number = Field(0.01, gt=0.0, le=100.0)
+    learning_rate: Number = Field(0.02, gt=0.0, le=100.0)
     max_grad_norm: Number = Field(1.0, gt=0.0)
+    smoothing_std: Number = Field(0.01, gt=0.0, le=0.5)
+    samples: int = Field(16, ge=1, le=4096)
+    seed: int = Field(0, ge=0)
 
 
 class Output(_Section):

@@ -1,11 +1,20 @@
-"""The gradient stage: refine GA candidates through the objective's differentiable `smooth_cost`.
+"""The gradient stage: refine GA candidates by optax steps on z, with x = sigmoid(z) in the box.
 
-The box [0, 1]^dim is kept by the reparametrization x = sigmoid(z); the optimizer (optax Adam with
-global-norm clipping, or L-BFGS with a zoom line search) works on z. A step is accepted only if the
-true cost (`objective.evaluate` on the single candidate) goes down and a walking candidate keeps
-walking; otherwise the old point is kept and, for Adam, the learning rate is halved. L-BFGS would
-repeat a rejected step exactly, so a rejection ends its run, as does a gradient norm below
-`GRAD_TOL`.
+Two gradients:
+- `adam` / `lbfgs`: `jax.grad` of the objective's differentiable `smooth_cost` (optax Adam with
+  global-norm clipping, or L-BFGS with a zoom line search).
+- `smoothed`: Adam on the gradient of the Gaussian-smoothed cost E[f(x + s e)], e ~ N(0, I), from
+  n antithetic pairs: g_x = sum_i (f(x + s e_i) - f(x - s e_i)) e_i / (2 n s), and g_z = g_x x (1 - x)
+  (Nesterov & Spokoiny 2017). It needs only `objective.evaluate`, one population batch per step.
+  A rollout's cost jumps wherever a gait event moves by a time step, so `jax.grad` of a 10-cycle
+  rollout is a sum of huge, sign-random local slopes (README, gradient agreement by horizon); the
+  smoothed gradient sees the trend across those jumps, and perturbations that fall pull the step
+  towards robust parameters.
+
+A step is accepted only if the true cost (`objective.evaluate` on the candidate) goes down and a
+walking candidate keeps walking; otherwise the old point is kept and, for Adam, the learning rate is
+halved. L-BFGS would repeat a rejected step exactly, so a rejection ends its run, as does a gradient
+norm below `GRAD_TOL`.
 """
 
 from __future__ import annotations
@@ -82,10 +91,14 @@ def _state(z: jax.Array, cost: jax.Array, walked: jax.Array, cfg: Refine) -> Ref
 def refine_init(objective: Objective, x: np.ndarray, cfg: Refine) -> RefineState:
     """Start refining from `x` (clipped into the open box); evaluates the true cost there."""
     z = jax.scipy.special.logit(jnp.clip(jnp.asarray(x, jnp.float32), EDGE, 1.0 - EDGE))
-    metrics = objective.evaluate(jax.nn.sigmoid(z)[None])
-    raw_cost = jnp.asarray(metrics["cost"])[0]
-    walked = jnp.asarray(metrics["walked"])[0] & jnp.isfinite(raw_cost)
-    return _state(z, sanitize(raw_cost), walked, cfg)
+    if cfg.method == "smoothed":
+        raw_cost, walked, known = _smoothed(objective, z, 0, cfg)
+    else:
+        raw_cost, walked = _true_cost(objective, z)
+    state = _state(z, sanitize(raw_cost), walked & jnp.isfinite(raw_cost), cfg)
+    if cfg.method == "smoothed":
+        state = state.replace(value=known.value, grad=known.grad, stale=known.stale)
+    return state
 
 
 def template(dim: int, cfg: Refine) -> RefineState:
@@ -114,6 +127,15 @@ class _Proposal:
     grad_norm: jax.Array
 
 
+@struct.dataclass
+class _Known:
+    """The objective's value and gradient at a point, or `stale` if they must be computed."""
+
+    value: jax.Array
+    grad: jax.Array
+    stale: jax.Array
+
+
 @functools.partial(jax.jit, static_argnames=("smooth_cost", "method", "max_grad_norm"))
 def _propose(
     state: RefineState,
@@ -121,20 +143,23 @@ def _propose(
     method: str,
     max_grad_norm: float,
 ) -> _Proposal:
-    """Gradient at the current point (cached unless it moved), then one optimizer step."""
+    """Gradient at the current point (autodiff unless known, smoothed: always known), one step."""
 
     def f(z: jax.Array) -> jax.Array:
         return smooth_cost(jax.nn.sigmoid(z))
 
     lbfgs = method == "lbfgs"
-    value_and_grad = (
-        functools.partial(optax.value_and_grad_from_state(f), state=state.opt_state)
-        if lbfgs
-        else jax.value_and_grad(f)
-    )
-    value, grad = jax.lax.cond(
-        state.stale, value_and_grad, lambda _: (state.value, state.grad), state.z
-    )
+    if method == "smoothed":
+        value, grad = state.value, state.grad
+    else:
+        value_and_grad = (
+            functools.partial(optax.value_and_grad_from_state(f), state=state.opt_state)
+            if lbfgs
+            else jax.value_and_grad(f)
+        )
+        value, grad = jax.lax.cond(
+            state.stale, value_and_grad, lambda _: (state.value, state.grad), state.z
+        )
     updates, opt_state = _optimizer(method, max_grad_norm).update(
         grad, state.opt_state, state.z, value=value, grad=grad, value_fn=f
     )
@@ -144,7 +169,13 @@ def _propose(
 
 @functools.partial(jax.jit, static_argnames="lbfgs")
 def _decide(
-    state: RefineState, step: _Proposal, raw_cost: jax.Array, raw_walked: jax.Array, lbfgs: bool
+    state: RefineState,
+    step: _Proposal,
+    raw_cost: jax.Array,
+    raw_walked: jax.Array,
+    at_new: _Known,
+    at_old: _Known,
+    lbfgs: bool,
 ) -> tuple[RefineState, dict[str, jax.Array]]:
     """Accept the step if the true cost went down and a walker still walks; else keep the point."""
     cost = sanitize(raw_cost)
@@ -159,12 +190,13 @@ def _decide(
     def pick(new: Any, old: Any) -> Any:
         return jax.tree.map(lambda a, b: jnp.where(accepted, a, b), new, old)
 
+    known = pick(at_new, at_old)
     state = RefineState(
         z=pick(step.z, state.z),
         opt_state=pick(step.opt_state, state.opt_state),
-        value=step.value,
-        grad=step.grad,
-        stale=accepted,
+        value=known.value,
+        grad=known.grad,
+        stale=known.stale,
         cost=pick(cost, state.cost),
         walked=pick(walked, state.walked),
         lr=jnp.where(accepted | lbfgs, state.lr, 0.5 * state.lr),
@@ -174,6 +206,7 @@ def _decide(
     info = {
         "cost": state.cost,
         "candidate_cost": cost,
+        "value": step.value,
         "grad_norm": step.grad_norm,
         "accepted": accepted,
         "learning_rate": state.lr,
@@ -181,15 +214,60 @@ def _decide(
     return state, info
 
 
+@functools.partial(jax.jit, static_argnames="n")
+def _perturb(z: jax.Array, key: jax.Array, n: int, std: float) -> tuple[jax.Array, jax.Array]:
+    """Points [1 + 2n, dim]: sigmoid(z), then the n pairs x +/- std e_i (clipped); and e [n, dim]."""
+    x = jax.nn.sigmoid(z)
+    e = jax.random.normal(key, (n, z.shape[0]), z.dtype)
+    points = jnp.concatenate([x[None], x + std * e, x - std * e])
+    return jnp.clip(points, 0.0, 1.0), e
+
+
+@jax.jit
+def _estimate(costs: jax.Array, e: jax.Array, z: jax.Array, std: float) -> _Known:
+    """Smoothed value (mean over the pairs) and antithetic gradient estimate, chained to z."""
+    n = e.shape[0]
+    plus, minus = sanitize(costs[1 : 1 + n]), sanitize(costs[1 + n :])
+    g_x = ((plus - minus)[:, None] * e).sum(0) / (2.0 * n * std)
+    x = jax.nn.sigmoid(z)
+    return _Known(0.5 * jnp.mean(plus + minus), g_x * x * (1.0 - x), jnp.asarray(False))
+
+
+def _smoothed(
+    objective: Objective, z: jax.Array, iteration: int, cfg: Refine
+) -> tuple[jax.Array, jax.Array, _Known]:
+    """True cost and walking at z, and the smoothed value and gradient: one population batch."""
+    key = jax.random.fold_in(jax.random.key(cfg.seed), iteration)
+    points, e = _perturb(z, key, cfg.samples, cfg.smoothing_std)
+    metrics = objective.evaluate(points)
+    costs = jnp.asarray(metrics["cost"])
+    return costs[0], jnp.asarray(metrics["walked"])[0], _estimate(costs, e, z, cfg.smoothing_std)
+
+
+def _true_cost(objective: Objective, z: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """True cost and walking of the single point sigmoid(z)."""
+    metrics = objective.evaluate(jax.nn.sigmoid(z)[None])
+    return jnp.asarray(metrics["cost"])[0], jnp.asarray(metrics["walked"])[0]
+
+
+def rollouts_per_step(cfg: Refine) -> int:
+    """Rollouts `refine_step` runs: the candidate, and for `smoothed` the perturbation pairs."""
+    return 2 * cfg.samples + 1 if cfg.method == "smoothed" else 1
+
+
 def refine_step(
     objective: Objective, state: RefineState, cfg: Refine
 ) -> tuple[RefineState, dict[str, jax.Array]]:
     """One optimizer step, its true cost (objective.evaluate, may be host code), accept/reject."""
     step = _propose(state, objective.smooth_cost, cfg.method, cfg.max_grad_norm)
-    metrics = objective.evaluate(jax.nn.sigmoid(step.z)[None])
-    raw_cost = jnp.asarray(metrics["cost"])[0]
-    raw_walked = jnp.asarray(metrics["walked"])[0]
-    return _decide(state, step, raw_cost, raw_walked, cfg.method == "lbfgs")
+    if cfg.method == "smoothed":
+        raw_cost, raw_walked, at_new = _smoothed(objective, step.z, int(state.iteration) + 1, cfg)
+        at_old = _Known(state.value, state.grad, state.stale)
+    else:
+        raw_cost, raw_walked = _true_cost(objective, step.z)
+        at_new = _Known(step.value, step.grad, jnp.asarray(True))
+        at_old = _Known(step.value, step.grad, jnp.asarray(False))
+    return _decide(state, step, raw_cost, raw_walked, at_new, at_old, cfg.method == "lbfgs")
 
 
 def improve(

@@ -37,6 +37,7 @@ HISTORY_COLUMNS = (
     "median_cost",
     "frac_walked",
     "cost",
+    "followed_value",
     "grad_norm",
     "accepted",
     "rollouts_per_s",

@@ -17,10 +17,12 @@ the results.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -109,17 +111,34 @@ def main(argv: list[str] | None = None) -> int:
         initialize_distributed()
     except (ValueError, RuntimeError) as e:
         return _fail(f"cannot join the multi-process run: {e}")
-    jax.config.update("jax_compilation_cache_dir", str(cache_dir()))
-
     stop = _Stop()
     previous = {s: signal.signal(s, stop) for s in EXIT_SIGNAL}
     try:
-        return _run(cfg, args, stop)
+        with _persistent_cache(jax):
+            return _run(cfg, args, stop)
     except (RunError, ParamsError, ConfigError) as e:
         return _fail(str(e))
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+
+
+@contextlib.contextmanager
+def _persistent_cache(jax: Any) -> Iterator[None]:
+    """jax's persistent compilation cache in `cache_dir()` for the run, and off again after it.
+
+    Called in-process (tests, notebooks), a run must not leave the cache on: compiled programs of a
+    later x64 computation in the same process would be looked up in it under float32 keys.
+    """
+    from jax.experimental.compilation_cache import compilation_cache
+
+    before = jax.config.jax_compilation_cache_dir
+    jax.config.update("jax_compilation_cache_dir", str(cache_dir()))
+    try:
+        yield
+    finally:
+        jax.config.update("jax_compilation_cache_dir", before)
+        compilation_cache.reset_cache()
 
 
 def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
@@ -281,9 +300,10 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
                 "best_cost": float(state.cost),
                 "frac_walked": float(state.walked),
                 "cost": float(info["candidate_cost"]),
+                "followed_value": float(info["value"]),
                 "grad_norm": float(info["grad_norm"]),
                 "accepted": bool(info["accepted"]),
-                "rollouts_per_s": 1.0 / max(seconds, 1e-9),
+                "rollouts_per_s": refine.rollouts_per_step(cfg.refine) / max(seconds, 1e-9),
                 "wall_s": wall(),
             }
             history.append(row)

@@ -108,6 +108,7 @@ class Out(NamedTuple):
     unit_force: jnp.ndarray
     unit_engaged: jnp.ndarray
     activation: jnp.ndarray
+    ce_power: jnp.ndarray
     fsm: jnp.ndarray
     events: jnp.ndarray
     grf: jnp.ndarray
@@ -439,6 +440,7 @@ def step(sim: Simulator, s: State, p: jnp.ndarray) -> tuple[State, Out]:
         unit_force=a.unit_force,
         unit_engaged=_engaged(s, a),
         activation=s.act,
+        ce_power=muscle.ce_power(a.f_ce, a.v_ce),
         fsm=s.gait.fsm,
         events=ev,
         grf=grf.reshape(2, 2, 2).sum(1),
@@ -647,6 +649,7 @@ def trace_arrays(sim: Simulator, out: Out, every: int) -> dict[str, np.ndarray]:
         "unit_force": o.unit_force,
         "unit_engaged": o.unit_engaged,
         "activation": o.activation,
+        "ce_power": o.ce_power,
         "fsm": o.fsm,
         "events": o.events,
         "grf": o.grf,
