@@ -7,7 +7,9 @@ ga:
   population: 8
   generations: 2
 refine:
+  method: smoothed
   iterations: 2
   top_k: 1
+  samples: 4
 output:
   dir: runs/smoke

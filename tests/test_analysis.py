@@ -218,3 +218,18 @@ def test_too_few_cycles_is_a_trace_error():
     tr = regular_trace(n_cycles=2)
     with pytest.raises(TraceError, match="3 heel strike"):
         analysis.gait_metrics(tr)
+
+
+def test_muscle_cost_of_transport_by_hand():
+    # 6 cycles of 1 s at 1.2 m/s; the steady cycles 2..5 span 4 s and 4.8 m. Each soleus does 70 W
+    # of positive CE work, each hip flexor 35 W, the extensors none:
+    # SOL: 2 * 70 W * 4 s / (70 kg * g * 4.8 m) = 560 / (70 * 9.81 * 4.8) = 0.16989...
+    trace = regular_trace(6, mass=70.0)
+    power = np.zeros((trace["t"].size, 2, 3))
+    power[..., analysis.MUSCLES.index("SOL")] = 70.0
+    power[..., analysis.MUSCLES.index("HFL")] = 35.0
+    trace["ce_power"] = power
+    shares = analysis.muscle_cost_of_transport(trace, skip=2, n=10)
+    assert shares["SOL"] == pytest.approx(560.0 / (70.0 * analysis.GRAVITY * 4.8), rel=1e-9)
+    assert shares["HFL"] == pytest.approx(shares["SOL"] / 2, rel=1e-9)
+    assert shares["HEX"] == 0.0

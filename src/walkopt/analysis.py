@@ -35,6 +35,8 @@ import numpy as np
 
 UNITS = ("HFL", "HEX", "KHA", "KHP", "KEX", "KFL", "AKP", "SOL", "ADF")
 EVENTS = ("TO", "K48", "MAXEXT", "HS", "FF", "MAXFLEX")
+GRAVITY = 9.81  # m/s^2, the one value of g: body, ground contact, cost and analysis
+MUSCLES = ("SOL", "HFL", "HEX")  # order of the per-leg muscle arrays (activation, ce_power)
 JOINTS = ("hip", "knee", "ankle")
 LEGS = ("right", "left")
 HS = EVENTS.index("HS")
@@ -348,6 +350,17 @@ def overlap(active: np.ndarray, emg_on: np.ndarray) -> dict[str, float]:
     }
 
 
+def muscle_cost_of_transport(trace: Trace, skip: int = 2, n: int = 10) -> dict[str, float]:
+    """Each muscle's share of the mechanical cost of transport, W+_muscle / (m g D), both legs,
+    over the steady right-leg cycles (trace key `ce_power`, W, sampled every `dt_sample`)."""
+    found = _steady_cycles(trace, 0, skip, n)
+    span = slice(found[0].start, found[-1].stop - 1)
+    distance = trace["com_x"][span.stop] - trace["com_x"][span.start]
+    work = trace["ce_power"][span].sum(axis=(0, 1)) * float(trace["dt_sample"])
+    weight = float(trace["mass"]) * GRAVITY
+    return {m: float(w / (weight * distance)) for m, w in zip(MUSCLES, work, strict=True)}
+
+
 def _jsonable(x: Any) -> Any:
     """Non-finite floats -> None, recursively, so json.dump writes strict JSON."""
     if isinstance(x, dict):
@@ -380,4 +393,6 @@ def summarize(
         **joints,
         "units": units,
     }
+    if "ce_power" in trace:
+        out["muscle_cost_of_transport"] = muscle_cost_of_transport(trace, skip, n)
     return _jsonable(out)

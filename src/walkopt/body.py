@@ -22,10 +22,11 @@ import mujoco
 with contextlib.redirect_stdout(sys.stderr):  # mjx reports missing optional backends on stdout
     from mujoco import mjx
 
+from walkopt.analysis import GRAVITY
+
 DEFAULT_HEIGHT = 1.87  # m, Endo & Herr subject
 DEFAULT_MASS = 81.9  # kg, Endo & Herr subject
 DEFAULT_TIMESTEP = 0.0005  # s
-GRAVITY = 9.81  # m/s^2
 
 LEGS = ("r", "l")
 SEGMENTS = ("hat", "thigh", "shank", "foot")

@@ -17,7 +17,7 @@ import dataclasses
 import jax.numpy as jnp
 from flax import struct
 
-G = 9.81
+from walkopt.analysis import GRAVITY as G
 
 
 @dataclasses.dataclass(frozen=True)

@@ -313,6 +313,18 @@ def markdown(result: Mapping[str, Any]) -> str:
         o = result["units"][u]
         muscles = ", ".join(analysis.UNIT_EMG[u])
         lines.append(f"| {u} | {muscles} | {num(o['jaccard'])} | {num(o['inside_emg'])} |")
+    if "muscle_cost_of_transport" in result:
+        shares = result["muscle_cost_of_transport"]
+        lines += [
+            "",
+            "## Mechanical cost of transport by muscle (steady cycles, both legs)",
+            "",
+            "| " + " | ".join(shares) + " | total |",
+            "|---" * (len(shares) + 1) + "|",
+            "| "
+            + " | ".join(num(v) for v in shares.values())
+            + f" | {num(sum(shares.values()))} |",
+        ]
     return "\n".join(lines)
 
 

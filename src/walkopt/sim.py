@@ -31,8 +31,8 @@ from walkopt import analysis, body, clutch, contact, control, muscle
 from walkopt.body import mjx
 from walkopt.params import INDEX
 
-UNITS = ("HFL", "HEX", "KHA", "KHP", "KEX", "KFL", "AKP", "SOL", "ADF")
-MUSCLES = ("SOL", "HFL", "HEX")
+UNITS = analysis.UNITS
+MUSCLES = analysis.MUSCLES
 FALL_HIP_FRACTION = 0.6  # fall: hip below this fraction of the standing hip height
 FALL_PITCH = 1.0  # rad, fall: |HAT pitch| beyond ~57 deg
 START_SPEED = 1.27  # m/s, initial forward speed (paper: the human participant's COM speed)
