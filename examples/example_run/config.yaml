@@ -19,11 +19,14 @@ ga:
   elite_ratio: 0.25
   seed: 0
 refine:
-  method: adam
-  iterations: 8
+  method: smoothed
+  iterations: 12
   top_k: 1
-  learning_rate: 0.01
+  learning_rate: 0.02
   max_grad_norm: 1.0
+  smoothing_std: 0.01
+  samples: 16
+  seed: 0
 output:
   dir: runs/default
   overwrite: false
