@@ -40,16 +40,15 @@ def main() -> int:
 
     from walkopt import problem  # imports jax: after the input is known to be good
 
-    s = problem.sim.build(problem.sim_config(cfg))
-    runner = problem.BatchRunner(s, round(float(cfg.simulation.chunk_s) / s.cfg.dt))
+    runner = problem.batch_runner(cfg)
     factors = np.linspace(1.0 - args.band, 1.0 + args.band, args.starts, dtype=np.float32)
+    nominal = int(np.argmin(np.abs(factors - 1.0)))
     p = np.repeat(np.asarray(sets, np.float32), args.starts, 0)
     _, m = runner.run(p, speed=np.tile(factors, len(sets)))
     results = []
     for i, path in enumerate(args.files):
         rows = slice(i * args.starts, (i + 1) * args.starts)
         walked, cost = m["walked"][rows], m["cost"][rows]
-        nominal = int(np.argmin(np.abs(factors - 1.0)))
         results.append(
             {
                 "file": str(path),

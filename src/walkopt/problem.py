@@ -111,6 +111,12 @@ class BatchRunner:
         return st, out
 
 
+def batch_runner(cfg: Config) -> BatchRunner:
+    """The simulator of a config with its batch runner, in chunks of `simulation.chunk_s`."""
+    s = sim.build(sim_config(cfg))
+    return BatchRunner(s, max(1, round(float(cfg.simulation.chunk_s) / s.cfg.dt)))
+
+
 def worst_case(runner: BatchRunner, p: np.ndarray, factors: np.ndarray) -> dict[str, np.ndarray]:
     """Metrics of each candidate p [P, 19] from its worst (highest-cost) start of `factors` [K]."""
     p = np.asarray(p, np.float32)
@@ -144,9 +150,8 @@ def _shard_tree(tree: sim.State) -> sim.State:
 
 def walking_objective(cfg: Config) -> Objective:
     """The Endo & Herr walking model over the normalized 19-parameter box."""
-    s = sim.build(sim_config(cfg))
-    chunk = max(1, round(float(cfg.simulation.chunk_s) / s.cfg.dt))
-    runner = BatchRunner(s, chunk)
+    runner = batch_runner(cfg)
+    s = runner.s
 
     factors = np.asarray(cfg.simulation.start_speed_factors, np.float32)
 

@@ -73,13 +73,29 @@ def _optimizer(method: str, max_grad_norm: float) -> optax.GradientTransformatio
     return optax.chain(optax.clip_by_global_norm(max_grad_norm), optax.adam(1.0))
 
 
-def _state(z: jax.Array, cost: jax.Array, walked: jax.Array, cfg: Refine) -> RefineState:
+@struct.dataclass
+class _Known:
+    """The objective's value and gradient at a point, or `stale` if they must be computed."""
+
+    value: jax.Array
+    grad: jax.Array
+    stale: jax.Array
+
+
+def _stale(z: jax.Array) -> _Known:
+    """Nothing known at z: the gradient stage computes value and gradient there."""
+    return _Known(jnp.asarray(jnp.inf, jnp.float32), jnp.zeros_like(z), jnp.asarray(True))
+
+
+def _state(
+    z: jax.Array, cost: jax.Array, walked: jax.Array, known: _Known, cfg: Refine
+) -> RefineState:
     return RefineState(
         z=z,
         opt_state=_optimizer(cfg.method, cfg.max_grad_norm).init(z),
-        value=jnp.asarray(jnp.inf, jnp.float32),
-        grad=jnp.zeros_like(z),
-        stale=jnp.asarray(True),
+        value=known.value,
+        grad=known.grad,
+        stale=known.stale,
         cost=jnp.asarray(cost, jnp.float32),
         walked=jnp.asarray(walked, bool),
         lr=jnp.asarray(cfg.learning_rate, jnp.float32),
@@ -91,19 +107,14 @@ def _state(z: jax.Array, cost: jax.Array, walked: jax.Array, cfg: Refine) -> Ref
 def refine_init(objective: Objective, x: np.ndarray, cfg: Refine) -> RefineState:
     """Start refining from `x` (clipped into the open box); evaluates the true cost there."""
     z = jax.scipy.special.logit(jnp.clip(jnp.asarray(x, jnp.float32), EDGE, 1.0 - EDGE))
-    if cfg.method == "smoothed":
-        raw_cost, walked, known = _smoothed(objective, z, 0, cfg)
-    else:
-        raw_cost, walked = _true_cost(objective, z)
-    state = _state(z, sanitize(raw_cost), walked & jnp.isfinite(raw_cost), cfg)
-    if cfg.method == "smoothed":
-        state = state.replace(value=known.value, grad=known.grad, stale=known.stale)
-    return state
+    raw_cost, walked, known = _evaluate(objective, z, 0, cfg)
+    return _state(z, sanitize(raw_cost), walked & jnp.isfinite(raw_cost), known, cfg)
 
 
 def template(dim: int, cfg: Refine) -> RefineState:
     """A RefineState of the right structure, shapes and dtypes (for restoring a checkpoint)."""
-    return _state(jnp.zeros(dim, jnp.float32), 0.0, False, cfg)
+    z = jnp.zeros(dim, jnp.float32)
+    return _state(z, 0.0, False, _stale(z), cfg)
 
 
 def to_numpy(state: RefineState) -> list[np.ndarray]:
@@ -125,15 +136,6 @@ class _Proposal:
     value: jax.Array
     grad: jax.Array
     grad_norm: jax.Array
-
-
-@struct.dataclass
-class _Known:
-    """The objective's value and gradient at a point, or `stale` if they must be computed."""
-
-    value: jax.Array
-    grad: jax.Array
-    stale: jax.Array
 
 
 @functools.partial(jax.jit, static_argnames=("smooth_cost", "method", "max_grad_norm"))
@@ -174,10 +176,12 @@ def _decide(
     raw_cost: jax.Array,
     raw_walked: jax.Array,
     at_new: _Known,
-    at_old: _Known,
     lbfgs: bool,
 ) -> tuple[RefineState, dict[str, jax.Array]]:
-    """Accept the step if the true cost went down and a walker still walks; else keep the point."""
+    """Accept the step if the true cost went down and a walker still walks; else keep the point.
+
+    What is known at the new point is `at_new`; at the old point, what the step was computed from.
+    """
     cost = sanitize(raw_cost)
     walked = raw_walked & jnp.isfinite(raw_cost)
     accepted = (
@@ -190,7 +194,7 @@ def _decide(
     def pick(new: Any, old: Any) -> Any:
         return jax.tree.map(lambda a, b: jnp.where(accepted, a, b), new, old)
 
-    known = pick(at_new, at_old)
+    known = pick(at_new, _Known(step.value, step.grad, jnp.asarray(False)))
     state = RefineState(
         z=pick(step.z, state.z),
         opt_state=pick(step.opt_state, state.opt_state),
@@ -233,21 +237,19 @@ def _estimate(costs: jax.Array, e: jax.Array, z: jax.Array, std: float) -> _Know
     return _Known(0.5 * jnp.mean(plus + minus), g_x * x * (1.0 - x), jnp.asarray(False))
 
 
-def _smoothed(
+def _evaluate(
     objective: Objective, z: jax.Array, iteration: int, cfg: Refine
 ) -> tuple[jax.Array, jax.Array, _Known]:
-    """True cost and walking at z, and the smoothed value and gradient: one population batch."""
+    """True cost and walking at sigmoid(z), and what is known there: for `smoothed` the smoothed
+    value and gradient (the point and its pairs in one population batch), else nothing yet."""
+    if cfg.method != "smoothed":
+        metrics = objective.evaluate(jax.nn.sigmoid(z)[None])
+        return jnp.asarray(metrics["cost"])[0], jnp.asarray(metrics["walked"])[0], _stale(z)
     key = jax.random.fold_in(jax.random.key(cfg.seed), iteration)
     points, e = _perturb(z, key, cfg.samples, cfg.smoothing_std)
     metrics = objective.evaluate(points)
     costs = jnp.asarray(metrics["cost"])
     return costs[0], jnp.asarray(metrics["walked"])[0], _estimate(costs, e, z, cfg.smoothing_std)
-
-
-def _true_cost(objective: Objective, z: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """True cost and walking of the single point sigmoid(z)."""
-    metrics = objective.evaluate(jax.nn.sigmoid(z)[None])
-    return jnp.asarray(metrics["cost"])[0], jnp.asarray(metrics["walked"])[0]
 
 
 def rollouts_per_step(cfg: Refine) -> int:
@@ -260,14 +262,8 @@ def refine_step(
 ) -> tuple[RefineState, dict[str, jax.Array]]:
     """One optimizer step, its true cost (objective.evaluate, may be host code), accept/reject."""
     step = _propose(state, objective.smooth_cost, cfg.method, cfg.max_grad_norm)
-    if cfg.method == "smoothed":
-        raw_cost, raw_walked, at_new = _smoothed(objective, step.z, int(state.iteration) + 1, cfg)
-        at_old = _Known(state.value, state.grad, state.stale)
-    else:
-        raw_cost, raw_walked = _true_cost(objective, step.z)
-        at_new = _Known(step.value, step.grad, jnp.asarray(True))
-        at_old = _Known(step.value, step.grad, jnp.asarray(False))
-    return _decide(state, step, raw_cost, raw_walked, at_new, at_old, cfg.method == "lbfgs")
+    raw_cost, raw_walked, at_new = _evaluate(objective, step.z, int(state.iteration) + 1, cfg)
+    return _decide(state, step, raw_cost, raw_walked, at_new, cfg.method == "lbfgs")
 
 
 def improve(
