@@ -21,6 +21,11 @@ def test_compaction_gives_the_same_metrics_as_the_full_batch():
     assert compact["fell"].any()  # the spread population has early fallers to drop
     for key in ("cost", "distance_m", "steps", "positive_work_J", "fall_time_s"):
         np.testing.assert_allclose(compact[key], full[key], rtol=1e-5, atol=1e-6, err_msg=key)
+    # compaction compiles once per bucket size, not once per count of walkers still going
+    _, other = runner.run(_spread(6, seed=1))
+    live_counts = {int((~m["fell"]).sum()) for m in (compact, other)} | {6}
+    buckets = {runner.bucket(n) for n in range(1, 7)}
+    assert len(live_counts) > 1 and runner._scatter._cache_size() <= len(buckets)
 
 
 def _metrics(**kw) -> sim.Metrics:

@@ -75,6 +75,8 @@ class BatchRunner:
         object.__setattr__(self, "_init", jax.jit(jax.vmap(lambda p, v: sim.init(s, p, v))))
         object.__setattr__(self, "_advance", jax.jit(jax.vmap(lambda st, p: sim.run(s, st, p, n))))
         object.__setattr__(self, "_metrics", jax.jit(lambda st: metrics(s, st)))
+        object.__setattr__(self, "_gather", jax.jit(_gather))
+        object.__setattr__(self, "_scatter", jax.jit(_scatter))
 
     def bucket(self, n: int) -> int:
         """Smallest power of two >= n that the devices divide (at least the device count)."""
@@ -105,8 +107,8 @@ class BatchRunner:
                 continue
             b = self.bucket(live.size)
             idx = np.concatenate([live, np.repeat(live[:1], b - live.size)])
-            sub = self._advance(_shard_tree(_gather(st, idx)), _shard(p_all[idx]))
-            st = _scatter(st, sub, idx[: live.size])
+            sub = self._advance(_shard_tree(self._gather(st, idx)), _shard(p_all[idx]))
+            st = self._scatter(st, sub, np.where(np.arange(b) < live.size, idx, padded))
         out = {k: np.asarray(v)[:size] for k, v in self._metrics(st).items()}
         return st, out
 
@@ -126,15 +128,17 @@ def worst_case(runner: BatchRunner, p: np.ndarray, factors: np.ndarray) -> dict[
     return {key: v[worst] for key, v in m.items()}
 
 
-def _gather(tree: sim.State, idx: np.ndarray) -> sim.State:
+def _gather(tree: sim.State, idx: jax.Array) -> sim.State:
     """The walkers idx of a batched state."""
     return jax.tree.map(lambda x: x[idx], tree)
 
 
-def _scatter(tree: sim.State, sub: sim.State, idx: np.ndarray) -> sim.State:
-    """Write the first len(idx) walkers of `sub` back into `tree` at idx."""
-    n = len(idx)
-    return jax.tree.map(lambda x, y: x.at[idx].set(y[:n]), tree, sub)
+def _scatter(tree: sim.State, sub: sim.State, idx: jax.Array) -> sim.State:
+    """Write the walkers of `sub` back into `tree` at idx; out-of-range entries (padding) are dropped.
+
+    idx has the bucket's size, so only (population, bucket) shapes ever compile.
+    """
+    return jax.tree.map(lambda x, y: x.at[idx].set(y, mode="drop"), tree, sub)
 
 
 def _shard(x: jax.Array) -> jax.Array:
