@@ -172,7 +172,11 @@ def bench_native(s: Any, batch: int, repeats: int, chunk: int = 1000) -> dict[st
 
 
 def bench_early(s: Any, center: Any, population: int, repeats: int) -> dict[str, Any]:
-    """GA generation time with and without compaction of the survivors (random walkers)."""
+    """GA generation time with and without compaction of the survivors (random walkers).
+
+    Every run is a new population, as in a GA, so a cost that depends on how many walkers are
+    still going after each chunk (a recompilation, say) shows in the timed runs too.
+    """
     import numpy as np
 
     from walkopt import params
@@ -180,16 +184,23 @@ def bench_early(s: Any, center: Any, population: int, repeats: int) -> dict[str,
     from walkopt.problem import BatchRunner
 
     rng = np.random.default_rng(SEED)
-    x = np.clip(center + EARLY_SPREAD * rng.standard_normal((population, params.DIM)), 0.0, 1.0)
-    p = np.asarray(params.to_physical(x), np.float32)
+
+    def population_() -> np.ndarray:
+        z = rng.standard_normal((population, params.DIM))
+        return np.asarray(params.to_physical(np.clip(center + EARLY_SPREAD * z, 0.0, 1.0)), "f4")
+
+    pops = [population_() for _ in range(repeats + 1)]
     chunk_s = float(Config().simulation.chunk_s)
     runner = BatchRunner(s, max(1, round(chunk_s / s.cfg.dt)))
     out: dict[str, Any] = {"population": population, "chunk_s": chunk_s}
     for name, compact in (("compact", True), ("no_compact", False)):
         start = time.perf_counter()
-        _, m = runner.run(p, compact=compact)  # compiles every batch size it meets
+        _, m = runner.run(pops[0], compact=compact)  # compiles every batch size it meets
         out[f"{name}_first_s"] = time.perf_counter() - start
-        out[f"{name}_s"] = median_time(lambda c=compact: runner.run(p, compact=c)[0], repeats)
+        timed = iter(pops[1:])
+        out[f"{name}_s"] = median_time(
+            lambda c=compact, it=timed: runner.run(next(it), c)[0], repeats
+        )
     out["speedup"] = out["no_compact_s"] / out["compact_s"]
     out["fell_fraction"] = float(np.mean(m["fell"]))
     out["walked_fraction"] = float(np.mean(m["walked"]))

@@ -14,7 +14,7 @@ simulation:
 ga:
   algorithm: GESMR_GA         # SimpleGA | MR15_GA | SAMR_GA | GESMR_GA (see benchmarks/compare_ga.py)
   population: 256             # GESMR: 255 = 15 groups of 17
-  generations: 35
+  generations: 50
   mutation_std: 0.05          # in the normalized box
   init_std: 0.1               # spread of the initial population around the defaults
   elite_ratio: 0.25

@@ -68,6 +68,9 @@ def test_heel_strikes_and_cycles_segment_the_trace():
     ]
     assert analysis.cycles(tr, 0, skip=2, n=10) == [slice(s, s + 101) for s in (200, 300, 400, 500)]
     assert analysis.cycles(tr, 1, skip=0, n=10)[0] == slice(50, 151)
+    # a stumble: the right foot lands again at 320 before the left one does; no new cycle
+    tr["events"][320, 0, analysis.HS] = True
+    np.testing.assert_array_equal(analysis.heel_strikes(tr, 0), np.arange(0, 601, 100))
     assert analysis.cycles(tr, 0, skip=6) == []
 
 

@@ -64,6 +64,39 @@ def test_fsms_visit_states_in_the_papers_order():
     assert order[:12] == ["HS", "FF", "MAXFLEX", "TO", "K48", "MAXEXT"] * 2
 
 
+def test_max_stance_flexion_waits_for_foot_flat():
+    """A knee velocity reversal between heel strike and foot flat (the impact transient) is not the
+    stance maximum; the first one after foot flat is, and a knee with none hands over at toe off."""
+    load, knee, knee_vel = _synthetic_cycles(n_cycles=1)
+    pct = (100.0 * np.arange(len(knee)) * DT / 1.1 + 99.0) % 100.0
+    hs = int(np.argmax(pct < 1.0))
+    wiggle = (pct > 1.5) & (pct < 3.0)  # 15 ms of extension before foot flat (8 %)
+    knee_vel = np.where(wiggle, -0.5, knee_vel)
+    cc = control.ControlConstants()
+    g = control.GaitState(
+        fsm=jnp.array([[3, 4, 2]]), stance=jnp.array([False]), flat=jnp.array([False]),
+        stance_time=jnp.zeros(1), unloaded_time=jnp.zeros(1),
+        knee_vel=jnp.array([knee_vel[0]]), flexed=jnp.array([False]),
+    )  # fmt: skip
+    fired = []
+    for i in range(len(knee)):
+        ev = control.detect_events(g, load[i][None], knee[i : i + 1], knee_vel[i : i + 1], BW)
+        g, _ = control.update_fsm(g, ev, load[i][None], knee_vel[i : i + 1], DT, cc, BW)
+        if ev[0, control.EVENTS.index("MAXFLEX")]:
+            fired.append(pct[i])
+    assert hs > 0 and len(fired) == 1
+    # Winter's stance knee peaks at 13-16 % of the cycle
+    assert 12.0 < fired[0] < 17.0
+    # a stance knee that only extends: no MAXFLEX, and toe off takes the knee FSM 4 -> 1 -> 2
+    g = g.replace(fsm=jnp.array([[2, 4, 2]]), stance=jnp.array([True]), flat=jnp.array([True]),
+                  stance_time=jnp.array([0.5]), unloaded_time=jnp.array([0.02]))  # fmt: skip
+    ev = control.detect_events(g, jnp.zeros((1, 2)), jnp.array([0.2]), jnp.array([-1.0]), BW)
+    new, before = control.update_fsm(g, ev, jnp.zeros((1, 2)), jnp.array([-1.0]), DT, cc, BW)
+    assert bool(ev[0, 0]) and int(new.fsm[0, 1]) == 2
+    engage = np.asarray(control.clutch_engage(before, new.fsm))[0]
+    assert engage[0] and not engage[4]  # KHA engages at toe off, AKP does not
+
+
 def test_k48_fires_when_the_swing_knee_extends_through_48_deg():
     _, knee, _ = _synthetic_cycles()
     _, events, _ = _run()

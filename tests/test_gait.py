@@ -1,8 +1,6 @@
 """A full rollout of the shipped walker (examples/example_run, found by the search): per leg and
-cycle the knee FSM's events come in the paper's order TO -> 48 deg -> max extension -> HS -> max
-stance flexion, and the ankle FSM's HS -> FF -> TO (Fig. 3). The two FSMs are independent: whether
-foot flat comes before the stance knee's maximum flexion (as in the paper's Fig. 3) is a property of
-the gait, not of the controller."""
+cycle the events come in the paper's order TO -> 48 deg -> max extension -> HS -> FF -> max stance
+flexion (Fig. 3), and so the knee FSM visits 2, 3, 4, 1 and the ankle FSM 3, 1, 2."""
 
 from pathlib import Path
 
@@ -13,23 +11,29 @@ import numpy as np
 from walkopt import control, params, sim
 
 WALKER = Path(__file__).resolve().parents[1] / "examples" / "example_run" / "best_params.json"
-KNEE = ["TO", "K48", "MAXEXT", "HS", "MAXFLEX"]
-ANKLE = ["TO", "HS", "FF"]
+ORDER = ["TO", "K48", "MAXEXT", "HS", "FF", "MAXFLEX"]
+
+
+def _visits(x: np.ndarray) -> list[int]:
+    """The sequence of distinct consecutive values."""
+    return [int(v) for i, v in enumerate(x) if i == 0 or v != x[i - 1]]
 
 
 def test_event_sequence_per_cycle_follows_the_paper():
     s = sim.build(sim.SimConfig(time_limit=6.0))
     p = jnp.asarray(params.load_json(WALKER), jnp.float32)
-    st, out = jax.jit(lambda p: sim.record(s, p, every=4))(p)
-    events = np.asarray(out.events)
-    # the steady part: from the first toe off of each leg to the last complete cycle
+    st, out = jax.jit(lambda p: sim.record(s, p, every=1))(p)
+    events, fsm = np.asarray(out.events), np.asarray(out.fsm)
     for leg in (0, 1):
         t, e = np.nonzero(events[:, leg, :])
         names = [control.EVENTS[j] for j in e[np.argsort(t, kind="stable")]]
-        for order in (KNEE, ANKLE):
-            seq = [n for n in names if n in order]
-            seq = seq[seq.index("TO") :]
-            cycles = len(seq) // len(order)
-            assert cycles >= 3, (leg, names)
-            assert seq[: cycles * len(order)] == order * cycles, (leg, seq)
+        # from the first toe off of the leg on, whole cycles in the paper's order
+        seq = names[names.index("TO") :]
+        cycles = len(seq) // len(ORDER)
+        assert cycles >= 3, (leg, names)
+        assert seq[: cycles * len(ORDER)] == ORDER * cycles, (leg, seq)
+        first_to = int(np.flatnonzero(events[:, leg, 0])[0]) + 1  # fsm is sampled before the step
+        knee, ankle = _visits(fsm[first_to:, leg, 1]), _visits(fsm[first_to:, leg, 0])
+        assert knee[: 4 * cycles] == [2, 3, 4, 1] * cycles, (leg, knee)
+        assert ankle[: 3 * cycles] == [3, 1, 2] * cycles, (leg, ankle)
     assert int(st.metrics.steps) >= 6

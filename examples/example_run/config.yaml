@@ -13,7 +13,7 @@ simulation:
 ga:
   algorithm: GESMR_GA
   population: 256
-  generations: 35
+  generations: 50
   mutation_std: 0.05
   init_std: 0.1
   elite_ratio: 0.25
@@ -28,7 +28,7 @@ refine:
   samples: 16
   seed: 0
 output:
-  dir: runs/default
+  dir: runs/default_v3
   overwrite: false
 devices:
   count: 0

@@ -122,8 +122,14 @@ def load_trace(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def heel_strikes(trace: Trace, leg: int) -> np.ndarray:
-    """Sample indices of the heel strikes of one leg."""
-    return np.flatnonzero(trace["events"][:, leg, HS])
+    """Sample indices of one leg's heel strikes that are steps.
+
+    As the rollout counts steps, a heel strike counts only after one of the other foot: a foot that
+    lands again before the other one has (a stumble) does not start a new gait cycle.
+    """
+    samples, legs = np.nonzero(trace["events"][:, :, HS])  # in time order
+    first_of_run = np.concatenate([[True], legs[1:] != legs[:-1]])
+    return samples[first_of_run & (legs == leg)]
 
 
 def cycles(trace: Trace, leg: int, skip: int = 2, n: int = 10) -> list[slice]:

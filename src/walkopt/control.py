@@ -6,7 +6,9 @@ often coincide: ankle 3 -> 1 -> 2, Fig. 3 caption):
   ankle 3 -> 1  at HS       (ankle dorsiflexor clutch engages)
   ankle 1 -> 2  at FF       (soleus positive force feedback on, eq. 3)
   ankle 2 -> 3  at TO       (feedback off; low-gain ankle PD to theta_ref,a)
-  knee  4 -> 1  at MAXFLEX  (max stance knee flexion; ankle-knee posterior clutch engages)
+  knee  4 -> 1  at MAXFLEX  (max stance knee flexion; ankle-knee posterior clutch engages). Also at
+                             TO if the stance knee never reached a maximum after foot flat, so the
+                             swing FSM runs (no clutch engages: the state is left in the same step)
   knee  1 -> 2  at TO       (knee-hip anterior clutch engages)
   knee  2 -> 3  at K48      (knee below 48 deg after max swing flexion; knee-hip posterior and knee
                              flexor clutches engage), and at HS if the swing knee never flexed
@@ -25,7 +27,11 @@ they are read in its state (a knee velocity sign change elsewhere is not "max st
   TO      leg load below 0.1 % BW for 10 ms in a row while in stance, after at least 0.1 s of
           stance (a foot that chatters on the ground does not take off)
   FF      in stance, heel and ball both loaded (> 0.1 % BW each), once per stance
-  MAXFLEX knee state 4, in stance: knee velocity changes sign from + (flexing) to <= 0
+  MAXFLEX knee state 4, in stance, after foot flat: knee velocity changes sign from + (flexing) to
+          <= 0. Waiting for foot flat (the paper's Fig. 3 order HS, FF, max flexion) skips the
+          reversal of the impact transient 15-20 ms after heel strike, when the knee has flexed by
+          ~1 deg of its ~6 deg of loading-response flexion; the ankle-knee posterior clutch then
+          latches at the true maximum
   K48     knee state 2, in swing, after the swing knee's maximum flexion (its velocity changed sign
           from + to <= 0 since toe off): knee angle below 48 deg (if the swing knee never flexes
           past 48 deg this fires at its maximum flexion)
@@ -89,7 +95,7 @@ def detect_events(
     stance = (g.stance | hs) & ~to
     knee_state = g.fsm[..., 1]
     ff = stance & ~g.flat & jnp.all(load > OFF_LOAD * bw, axis=-1)
-    maxflex = (knee_state == 4) & stance & ~hs & (g.knee_vel > 0.0) & (knee_vel <= 0.0)
+    maxflex = (knee_state == 4) & stance & g.flat & (g.knee_vel > 0.0) & (knee_vel <= 0.0)
     k48 = (knee_state == 2) & ~stance & _swing_max_flexion(g, knee_vel) & (knee < KNEE_48)
     maxext = (knee_state == 3) & ~stance & (g.knee_vel < 0.0) & (knee_vel >= 0.0)
     return jnp.stack([to, k48, maxext, hs, ff, maxflex], axis=-1)
@@ -122,7 +128,7 @@ def update_fsm(
     to, k48, maxext, hs, ff, maxflex = (ev[..., i] for i in range(len(EVENTS)))
     a, k, h = g.fsm[..., 0], g.fsm[..., 1], g.fsm[..., 2]
     a = _go(_go(_go(a, 3, hs, 1), 1, ff, 2), 2, to, 3)
-    k = _go(k, 4, maxflex, 1)
+    k = _go(k, 4, maxflex | to, 1)
     k = _go(k, 1, to, 2)
     k = _go(k, 2, k48 | hs, 3)
     k = _go(k, 3, maxext | hs, 4)
