@@ -1,6 +1,7 @@
 """The walking objective: early termination by compaction changes nothing but the cost of compute;
 the cost is eq. 6 for a walker that falls and eq. 8 for one that completes its gait cycles."""
 
+import jax
 import numpy as np
 import pytest
 
@@ -12,7 +13,7 @@ def _spread(n: int, seed: int = 0) -> np.ndarray:
     return np.asarray(params.to_physical(np.clip(x, 0, 1)), np.float32)
 
 
-def test_compaction_gives_the_same_metrics_as_the_full_batch():
+def test_compaction_gives_the_same_metrics_as_the_full_batch(monkeypatch):
     s = sim.build(sim.SimConfig(time_limit=1.0))
     runner = problem.BatchRunner(s, chunk_steps=500)
     p = _spread(6)
@@ -26,6 +27,13 @@ def test_compaction_gives_the_same_metrics_as_the_full_batch():
     live_counts = {int((~m["fell"]).sum()) for m in (compact, other)} | {6}
     buckets = {runner.bucket(n) for n in range(1, 7)}
     assert len(live_counts) > 1 and runner._scatter._cache_size() <= len(buckets)
+    # a population above the per-device batch limit runs as consecutive batches of the limit
+    limit = jax.device_count()
+    parts = [runner.run(p[i : i + limit])[1] for i in range(0, len(p), limit)]
+    monkeypatch.setattr(problem, "CPU_BATCH_PER_DEVICE", 1)
+    _, split = runner.run(p)
+    for key in ("cost", "distance_m", "steps"):
+        np.testing.assert_array_equal(split[key], np.concatenate([m[key] for m in parts]), key)
 
 
 def _metrics(**kw) -> sim.Metrics:

@@ -24,6 +24,7 @@ if TYPE_CHECKING:
     from walkopt.config import Config
 
 TRACE_EXTRA_CYCLES = 3  # cycles simulated past the cost horizon in traces (steady-state averages)
+CPU_BATCH_PER_DEVICE = 256  # largest batch per host device run at once (see BatchRunner.run)
 TRACE_EVERY = 4  # trace sample every this many steps (2 ms at the default time step)
 METRIC_KEYS = (
     "cost", "walked", "fell", "distance_m", "steps", "gait_cycles", "fall_time_s", "sim_time_s",
@@ -87,10 +88,23 @@ class BatchRunner:
         self, p: np.ndarray, compact: bool = True, speed: np.ndarray | None = None
     ) -> tuple[sim.State, dict[str, np.ndarray]]:
         """Roll out physical parameters p [P, 19] (start velocities scaled by speed [P], default 1)
-        to the time limit; returns states and metrics."""
+        to the time limit; returns states and metrics.
+
+        On CPU a population larger than `CPU_BATCH_PER_DEVICE` per device runs as consecutive
+        batches of that size: with 2 host devices on 2 cores, a batch of 1024 (512 per device)
+        never finishes (all workers wait), while 512 runs.
+        """
         p = np.asarray(p, np.float32)
         size = p.shape[0]
         speed = np.ones(size, np.float32) if speed is None else np.asarray(speed, np.float32)
+        limit = CPU_BATCH_PER_DEVICE * jax.device_count()
+        if jax.default_backend() == "cpu" and size > limit:
+            parts = [
+                self.run(p[i : i + limit], compact, speed[i : i + limit])
+                for i in range(0, size, limit)
+            ]
+            st = jax.tree.map(lambda *x: jnp.concatenate(x), *(part[0] for part in parts))
+            return st, {k: np.concatenate([part[1][k] for part in parts]) for k in parts[0][1]}
         padded = self.bucket(size) if compact else size
         p_all = jnp.asarray(np.concatenate([p, np.repeat(p[:1], padded - size, 0)]))
         v_all = jnp.asarray(np.concatenate([speed, np.repeat(speed[:1], padded - size)]))
