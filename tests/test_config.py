@@ -49,7 +49,7 @@ def test_shipped_configs_load():
 def test_partial_config_fills_defaults(tmp_path):
     cfg = load_config(write(tmp_path, "ga:\n  population: 16\n"))
     assert cfg.ga.population == 16
-    assert cfg.ga.generations == 35
+    assert cfg.ga.generations == 50
     assert cfg.subject.mass_kg == 81.9
 
 
