@@ -1,5 +1,5 @@
-"""A full rollout of the shipped walker (examples/example_run, found by the search): per leg and
-cycle the events come in the paper's order TO -> 48 deg -> max extension -> HS -> FF -> max stance
+"""Full rollouts of the shipped walkers (examples/example_run and examples/robust_run, found by the
+search): per leg and cycle the events come in the paper's order TO -> 48 deg -> max extension -> HS -> FF -> max stance
 flexion (Fig. 3), and so the knee FSM visits 2, 3, 4, 1 and the ankle FSM 3, 1, 2."""
 
 from pathlib import Path
@@ -7,10 +7,11 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from walkopt import control, params, sim
 
-WALKER = Path(__file__).resolve().parents[1] / "examples" / "example_run" / "best_params.json"
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 ORDER = ["TO", "K48", "MAXEXT", "HS", "FF", "MAXFLEX"]
 
 
@@ -19,9 +20,10 @@ def _visits(x: np.ndarray) -> list[int]:
     return [int(v) for i, v in enumerate(x) if i == 0 or v != x[i - 1]]
 
 
-def test_event_sequence_per_cycle_follows_the_paper():
+@pytest.mark.parametrize("run", ["example_run", "robust_run"])
+def test_event_sequence_per_cycle_follows_the_paper(run: str):
     s = sim.build(sim.SimConfig(time_limit=6.0))
-    p = jnp.asarray(params.load_json(WALKER), jnp.float32)
+    p = jnp.asarray(params.load_json(EXAMPLES / run / "best_params.json"), jnp.float32)
     st, out = jax.jit(lambda p: sim.record(s, p, every=1))(p)
     events, fsm = np.asarray(out.events), np.asarray(out.fsm)
     for leg in (0, 1):
