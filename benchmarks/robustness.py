@@ -8,12 +8,13 @@ the fraction of starts that walk the configured gait cycles and the median and s
 cost. All files share one batch, so they are compared in the same compiled program.
 
     python benchmarks/robustness.py A.json B.json [--config CFG] [--starts 21] [--band 0.05]
-        [--json OUT]
+        [--json OUT] [--stop-stiffness K]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -30,6 +31,9 @@ def main() -> int:
     ap.add_argument("--starts", type=int, default=21, help="start speeds per file (odd: has 1.0)")
     ap.add_argument("--band", type=float, default=0.05, help="start speeds span 1 +/- band")
     ap.add_argument("--json", type=Path, help="also write the results here")
+    ap.add_argument(
+        "--stop-stiffness", type=float, help="joint-stop stiffness (N*m/rad; default GH2010 17.2)"
+    )
     args = ap.parse_args()
     try:
         cfg = config.load_config(args.config) if args.config else config.parse_config({})
@@ -38,9 +42,12 @@ def main() -> int:
         print(f"robustness: error: {e}", file=sys.stderr)
         return 2
 
-    from walkopt import problem  # imports jax: after the input is known to be good
+    from walkopt import contact, problem  # imports jax: after the input is known to be good
 
     runner = problem.batch_runner(cfg)
+    if args.stop_stiffness is not None:  # the same job with other soft joint stops
+        s = dataclasses.replace(runner.s, lim=contact.JointLimits(k=args.stop_stiffness))
+        runner = problem.BatchRunner(s, runner.chunk_steps)
     factors = np.linspace(1.0 - args.band, 1.0 + args.band, args.starts, dtype=np.float32)
     nominal = int(np.argmin(np.abs(factors - 1.0)))
     p = np.repeat(np.asarray(sets, np.float32), args.starts, 0)
@@ -70,7 +77,14 @@ def main() -> int:
         )
     if args.json:
         args.json.write_text(
-            json.dumps({"factors": factors.tolist(), "results": results}, indent=2)
+            json.dumps(
+                {
+                    "factors": factors.tolist(),
+                    "stop_stiffness": args.stop_stiffness,
+                    "results": results,
+                },
+                indent=2,
+            )
         )
     return 0
 
