@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from sequences import visits
 
 from walkopt import analysis, control
 
@@ -13,10 +14,15 @@ BW = 800.0
 DT = 0.001
 
 
+def _percent(n_cycles: int = 2, period: float = 1.1) -> np.ndarray:
+    """% of the gait cycle at each sample of n cycles, from 99 % (in swing, just before HS)."""
+    t = np.arange(0.0, n_cycles * period, DT)
+    return (100.0 * t / period + 99.0) % 100.0
+
+
 def _synthetic_cycles(n_cycles: int = 2, period: float = 1.1):
     """Heel/ball loads and Winter's knee angle over n cycles starting just before heel strike."""
-    t = np.arange(0.0, n_cycles * period, DT)
-    pct = (100.0 * t / period + 99.0) % 100.0  # start at 99 %: in swing, just before HS
+    pct = _percent(n_cycles, period)
     heel = np.where(pct < 45.0, 0.6 * BW, 0.0)
     ball = np.where((pct > 8.0) & (pct < 60.0), 0.7 * BW, 0.0)
     knee_deg = np.interp(pct, analysis.PCT, analysis.winter_angles()["knee"][0])
@@ -25,18 +31,24 @@ def _synthetic_cycles(n_cycles: int = 2, period: float = 1.1):
     return np.stack([heel, ball], -1), knee, knee_vel
 
 
-def _run(hip_switch_on_hs: bool = False):
-    load, knee, knee_vel = _synthetic_cycles()
-    cc = control.ControlConstants(hip_switch_on_hs=hip_switch_on_hs)
-    g = control.GaitState(
+def _late_swing(knee_vel: float) -> control.GaitState:
+    """One leg in late swing (ankle 3, knee 4, hip 2), its knee moving at knee_vel."""
+    return control.GaitState(
         fsm=jnp.array([[3, 4, 2]]),
         stance=jnp.array([False]),
         flat=jnp.array([False]),
         stance_time=jnp.zeros(1),
         unloaded_time=jnp.zeros(1),
-        knee_vel=jnp.array([knee_vel[0]]),
+        knee_vel=jnp.array([knee_vel]),
         flexed=jnp.array([False]),
     )
+
+
+def _run(hip_switch_on_hs: bool = False, cycles: tuple | None = None):
+    """FSM states, events and clutch engagements [T, ...] fed `cycles` (default synthetic)."""
+    load, knee, knee_vel = _synthetic_cycles() if cycles is None else cycles
+    cc = control.ControlConstants(hip_switch_on_hs=hip_switch_on_hs)
+    g = _late_swing(knee_vel[0])
 
     def step(g, signals):
         ld, kn, kv = signals
@@ -49,16 +61,11 @@ def _run(hip_switch_on_hs: bool = False):
     return np.asarray(states), np.asarray(events), np.asarray(engages)
 
 
-def _visits(x: np.ndarray) -> list[int]:
-    """The sequence of distinct consecutive values."""
-    return [int(v) for i, v in enumerate(x) if i == 0 or v != x[i - 1]]
-
-
 def test_fsms_visit_states_in_the_papers_order():
     states, events, _ = _run()
-    assert _visits(states[:, 0]) == [3, 1, 2, 3, 1, 2, 3]  # ankle: HS -> 1, FF -> 2, TO -> 3
-    assert _visits(states[:, 1]) == [4, 1, 2, 3, 4, 1, 2, 3, 4]  # knee: MAXFLEX, TO, K48, MAXEXT
-    assert _visits(states[:, 2]) == [2, 1, 2, 1, 2]  # hip: TO -> thigh PD, MAXEXT -> HAT PD
+    assert visits(states[:, 0]) == [3, 1, 2, 3, 1, 2, 3]  # ankle: HS -> 1, FF -> 2, TO -> 3
+    assert visits(states[:, 1]) == [4, 1, 2, 3, 4, 1, 2, 3, 4]  # knee: MAXFLEX, TO, K48, MAXEXT
+    assert visits(states[:, 2]) == [2, 1, 2, 1, 2]  # hip: TO -> thigh PD, MAXEXT -> HAT PD
     # per cycle the events come in the order of Fig. 3: HS, FF, MAXFLEX, TO, K48, MAXEXT
     order = [control.EVENTS[j] for i, j in zip(*np.nonzero(events), strict=True)]
     assert order[:12] == ["HS", "FF", "MAXFLEX", "TO", "K48", "MAXEXT"] * 2
@@ -68,28 +75,18 @@ def test_max_stance_flexion_waits_for_foot_flat():
     """A knee velocity reversal between heel strike and foot flat (the impact transient) is not the
     stance maximum; the first one after foot flat is, and a knee with none hands over at toe off."""
     load, knee, knee_vel = _synthetic_cycles(n_cycles=1)
-    pct = (100.0 * np.arange(len(knee)) * DT / 1.1 + 99.0) % 100.0
-    hs = int(np.argmax(pct < 1.0))
+    pct = _percent(n_cycles=1)
     wiggle = (pct > 1.5) & (pct < 3.0)  # 15 ms of extension before foot flat (8 %)
-    knee_vel = np.where(wiggle, -0.5, knee_vel)
-    cc = control.ControlConstants()
-    g = control.GaitState(
-        fsm=jnp.array([[3, 4, 2]]), stance=jnp.array([False]), flat=jnp.array([False]),
-        stance_time=jnp.zeros(1), unloaded_time=jnp.zeros(1),
-        knee_vel=jnp.array([knee_vel[0]]), flexed=jnp.array([False]),
-    )  # fmt: skip
-    fired = []
-    for i in range(len(knee)):
-        ev = control.detect_events(g, load[i][None], knee[i : i + 1], knee_vel[i : i + 1], BW)
-        g, _ = control.update_fsm(g, ev, load[i][None], knee_vel[i : i + 1], DT, cc, BW)
-        if ev[0, control.EVENTS.index("MAXFLEX")]:
-            fired.append(pct[i])
-    assert hs > 0 and len(fired) == 1
-    # Winter's stance knee peaks at 13-16 % of the cycle
-    assert 12.0 < fired[0] < 17.0
+    _, events, _ = _run(cycles=(load, knee, np.where(wiggle, -0.5, knee_vel)))
+    fired = pct[events[:, control.EVENTS.index("MAXFLEX")]]
+    # once, where Winter's stance knee peaks (13-16 % of the cycle)
+    assert fired.shape == (1,) and 12.0 < fired[0] < 17.0
     # a stance knee that only extends: no MAXFLEX, and toe off takes the knee FSM 4 -> 1 -> 2
-    g = g.replace(fsm=jnp.array([[2, 4, 2]]), stance=jnp.array([True]), flat=jnp.array([True]),
-                  stance_time=jnp.array([0.5]), unloaded_time=jnp.array([0.02]))  # fmt: skip
+    g = _late_swing(-1.0).replace(
+        fsm=jnp.array([[2, 4, 2]]), stance=jnp.array([True]), flat=jnp.array([True]),
+        stance_time=jnp.array([0.5]), unloaded_time=jnp.array([0.02]),
+    )  # fmt: skip
+    cc = control.ControlConstants()
     ev = control.detect_events(g, jnp.zeros((1, 2)), jnp.array([0.2]), jnp.array([-1.0]), BW)
     new, before = control.update_fsm(g, ev, jnp.zeros((1, 2)), jnp.array([-1.0]), DT, cc, BW)
     assert bool(ev[0, 0]) and int(new.fsm[0, 1]) == 2

@@ -1,6 +1,7 @@
 """Full rollouts of the shipped walkers (examples/example_run and examples/robust_run, found by the
-search): per leg and cycle the events come in the paper's order TO -> 48 deg -> max extension -> HS -> FF -> max stance
-flexion (Fig. 3), and so the knee FSM visits 2, 3, 4, 1 and the ankle FSM 3, 1, 2."""
+search): per leg and cycle the events come in the paper's order TO -> 48 deg -> max extension ->
+HS -> FF -> max stance flexion (Fig. 3), and so the knee FSM visits 2, 3, 4, 1 and the ankle FSM
+3, 1, 2."""
 
 from pathlib import Path
 
@@ -8,16 +9,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from sequences import visits
 
 from walkopt import control, params, sim
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 ORDER = ["TO", "K48", "MAXEXT", "HS", "FF", "MAXFLEX"]
-
-
-def _visits(x: np.ndarray) -> list[int]:
-    """The sequence of distinct consecutive values."""
-    return [int(v) for i, v in enumerate(x) if i == 0 or v != x[i - 1]]
 
 
 @pytest.mark.parametrize("run", ["example_run", "robust_run"])
@@ -35,7 +32,7 @@ def test_event_sequence_per_cycle_follows_the_paper(run: str):
         assert cycles >= 3, (leg, names)
         assert seq[: cycles * len(ORDER)] == ORDER * cycles, (leg, seq)
         first_to = int(np.flatnonzero(events[:, leg, 0])[0]) + 1  # fsm is sampled before the step
-        knee, ankle = _visits(fsm[first_to:, leg, 1]), _visits(fsm[first_to:, leg, 0])
+        knee, ankle = visits(fsm[first_to:, leg, 1]), visits(fsm[first_to:, leg, 0])
         assert knee[: 4 * cycles] == [2, 3, 4, 1] * cycles, (leg, knee)
         assert ankle[: 3 * cycles] == [3, 1, 2] * cycles, (leg, ankle)
     assert int(st.metrics.steps) >= 6
