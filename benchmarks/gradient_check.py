@@ -61,12 +61,12 @@ def check(s: sim.Simulator, x0: np.ndarray, seconds: float, h: float) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--params", help="parameter file (JSON); default: the literature defaults")
+    ap.add_argument("--params", help="parameter file (JSON); default: the literature set")
     ap.add_argument("--horizons", type=float, nargs="+", default=[0.025, 0.5, 1.4, 14.0])
     ap.add_argument("--h", type=float, default=1e-5, help="difference step in the normalized box")
     ap.add_argument("--json", help="write the results here")
     args = ap.parse_args()
-    physical = params.load_json(args.params) if args.params else params.defaults()
+    physical = params.load_json(args.params) if args.params else params.literature()
     x0 = np.asarray(params.to_normalized(physical))
     s = sim.build(sim.SimConfig(time_limit=max(args.horizons)))
     rows = [check(s, x0, t, args.h) for t in args.horizons]

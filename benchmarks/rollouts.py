@@ -15,7 +15,7 @@ Every figure is the median of --repeats runs after compilation; compile time is 
 - Native MuJoCo C: `mujoco.rollout` (one thread per core) stepping the same MJCF for the same time
   step and number of steps, physics only (no controls, no applied forces), as many rollouts as the
   reference population (256, or the largest measured); the full model's steps/s over it.
-- Early termination: one GA generation of random walkers around the defaults (many fall early)
+- Early termination: one GA generation of random walkers around the literature set (many fall early)
   with `problem.BatchRunner.run` compacting the survivors every chunk vs advancing the full batch.
 - Gradient: `jax.grad` of one rollout's cost of transport (checkpointed steps) vs the forward run.
 Memory: the increase of the process's peak RSS during a measurement (0 when below an earlier peak)
@@ -52,7 +52,7 @@ REFERENCE_POPULATION = 256  # population of the native C comparison and the head
 SECONDS, SECONDS_QUICK = 14.0, 1.0
 REPEATS, REPEATS_QUICK = 3, 2
 EARLY_POPULATION = 256
-EARLY_SPREAD = 0.1  # std of the normalized random walkers around the defaults
+EARLY_SPREAD = 0.1  # std of the normalized random walkers around the literature set
 SEED = 0
 DEVICE_FLAG = re.compile(r"--xla_force_host_platform_device_count=\S+")
 
@@ -66,7 +66,7 @@ def _parser() -> argparse.ArgumentParser:
     add("--seconds", type=float, help=f"simulated time per rollout (default {SECONDS})")
     add("--repeats", type=int, help=f"timed runs per figure, median (default {REPEATS})")
     add("--devices", type=int, default=0, help="host CPU devices (default: one per core)")
-    add("--params", metavar="FILE", help="physical parameter file (default: the defaults)")
+    add("--params", metavar="FILE", help="physical parameter file (default: the literature set)")
     add("--early-population", type=int, default=EARLY_POPULATION, help="GA generation size")
     add("--no-device-sweep", action="store_true", help="skip the one-device subprocess")
     add("--skip-native", action="store_true", help="skip the native MuJoCo C baseline")
@@ -341,7 +341,7 @@ def main() -> None:
         args.seconds = SECONDS_QUICK if args.quick else SECONDS
     if args.repeats is None:
         args.repeats = REPEATS_QUICK if args.quick else REPEATS
-    p = params.load_json(args.params) if args.params else params.defaults()
+    p = params.load_json(args.params) if args.params else params.literature()
     s = sim.build(sim.SimConfig(time_limit=args.seconds))
     reference = REFERENCE_POPULATION if REFERENCE_POPULATION in populations else max(populations)
 

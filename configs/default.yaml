@@ -16,7 +16,8 @@ ga:
   population: 256             # GESMR: 255 = 15 groups of 17
   generations: 50
   mutation_std: 0.05          # in the normalized box
-  init_std: 0.1               # spread of the initial population around the defaults
+  start: literature           # initial population around: literature | default (the walking set)
+  init_std: 0.1               # spread of the initial population around the start
   elite_ratio: 0.25
   seed: 0
 refine:

@@ -1,5 +1,5 @@
-"""Full rollouts of the shipped walkers (examples/example_run and examples/robust_run, found by the
-search): per leg and cycle the events come in the paper's order TO -> 48 deg -> max extension ->
+"""Full rollouts of the default parameter set and of the shipped walkers (examples/example_run and
+examples/robust_run, found by the search): per leg and cycle the events come in the paper's order TO -> 48 deg -> max extension ->
 HS -> FF -> max stance flexion (Fig. 3), and so the knee FSM visits 2, 3, 4, 1 and the ankle FSM
 3, 1, 2."""
 
@@ -17,10 +17,15 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 ORDER = ["TO", "K48", "MAXEXT", "HS", "FF", "MAXFLEX"]
 
 
-@pytest.mark.parametrize("run", ["example_run", "robust_run"])
+@pytest.mark.parametrize("run", ["defaults", "example_run", "robust_run"])
 def test_event_sequence_per_cycle_follows_the_paper(run: str):
     s = sim.build(sim.SimConfig(time_limit=6.0))
-    p = jnp.asarray(params.load_json(EXAMPLES / run / "best_params.json"), jnp.float32)
+    walker = (
+        params.defaults()
+        if run == "defaults"
+        else params.load_json(EXAMPLES / run / "best_params.json")
+    )
+    p = jnp.asarray(walker, jnp.float32)
     st, out = jax.jit(lambda p: sim.record(s, p, every=1))(p)
     events, fsm = np.asarray(out.events), np.asarray(out.fsm)
     for leg in (0, 1):

@@ -9,7 +9,8 @@ from walkopt import config, cost, params, problem, sim
 
 
 def _spread(n: int, seed: int = 0) -> np.ndarray:
-    x = params.default_normalized() + 0.15 * np.random.default_rng(seed).standard_normal((n, 19))
+    x0 = np.asarray(params.to_normalized(params.literature()))
+    x = x0 + 0.15 * np.random.default_rng(seed).standard_normal((n, 19))
     return np.asarray(params.to_physical(np.clip(x, 0, 1)), np.float32)
 
 

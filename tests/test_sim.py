@@ -18,8 +18,9 @@ def s() -> sim.Simulator:
 
 def _p(n: int = 1, seed: int = 0, spread: float = 0.05) -> np.ndarray:
     """n physical parameter vectors near the defaults (the first is the default)."""
-    x = params.default_normalized() + spread * np.random.default_rng(seed).standard_normal((n, 19))
-    x[0] = params.default_normalized()
+    x0 = np.asarray(params.to_normalized(params.defaults()))
+    x = x0 + spread * np.random.default_rng(seed).standard_normal((n, 19))
+    x[0] = x0
     return np.asarray(params.to_physical(np.clip(x, 0, 1)), np.float32)
 
 
@@ -132,7 +133,7 @@ def test_gradient_matches_central_differences_on_a_short_horizon():
     differences."""
     with enable_x64():
         s64 = sim.build(sim.SimConfig(dt=0.0005, time_limit=1.0))
-        x0 = jnp.asarray(params.default_normalized(), jnp.float64)
+        x0 = jnp.asarray(np.asarray(params.to_normalized(params.defaults())), jnp.float64)
 
         def c_mt(x):
             m = sim.rollout(s64, params.to_physical(x), 50).metrics

@@ -83,6 +83,7 @@ class GA(_Section):
     population: int = Field(256, ge=4, le=1_000_000)
     generations: int = Field(50, ge=1, le=1_000_000)
     mutation_std: Number = Field(0.05, gt=0.0, le=1.0)
+    start: Literal["literature", "default"] = "literature"  # the initial population's center
     init_std: Number = Field(0.1, ge=0.0, le=1.0)
     elite_ratio: Number = Field(0.25, gt=0.0, lt=1.0)
     seed: int = Field(0, ge=0, lt=2**32)

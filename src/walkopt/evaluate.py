@@ -27,7 +27,7 @@ def _parser() -> argparse.ArgumentParser:
         "--config", type=Path, help="YAML config (subject, simulation); default: built-in"
     )
     ap.add_argument(
-        "--params", type=Path, help="parameter file (JSON); default: literature defaults"
+        "--params", type=Path, help="parameter file (JSON); default: the walking default set"
     )
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--trace", type=Path, help="write the rollout's trace to this .npz file")

@@ -1,14 +1,22 @@
 """The 19 optimized parameters of the model (Endo & Herr, section II.C), each declared once.
 
-Every parameter has a name, unit, default, bounds, scale and source. Optimizers see a normalized vector
-x in [0, 1]^19: log-scaled between the bounds for stiffnesses and gains, linear for angles and lengths.
-`to_physical` / `to_normalized` map both ways; `save_json` / `load_json` keep names and units.
+Every parameter has a name, unit, two values, bounds, scale and source. Optimizers see a normalized
+vector x in [0, 1]^19: log-scaled between the bounds for stiffnesses and gains, linear for angles and
+lengths. `to_physical` / `to_normalized` map both ways; `save_json` / `load_json` keep names and units.
 
-Defaults are literature values where the literature has one (Geyer & Herr 2010, "GH2010") and hand
-choices otherwise: the series-tendon stiffness of each muscle is the secant stiffness of Geyer's
-nonlinear tendon at F_max (F_max / (eps_ref l_slack), eps_ref = 0.04, F_max as in `muscle`), the rotational clutch springs
-are sized from human quasi-stiffness in walking (stance knee ~ 4 N*m/rad/kg, Shamaei et al. 2013), and
-the swing references from Winter's angles at heel strike.
+Two parameter sets:
+- `literature()`: literature values where the literature has one (Geyer & Herr 2010, "GH2010") and
+  reasoned hand choices otherwise (`source` says which): the series-tendon stiffness of each muscle
+  is the secant stiffness of Geyer's nonlinear tendon at F_max (F_max / (eps_ref l_slack), eps_ref =
+  0.04, F_max as in `muscle`), the rotational clutch springs are sized from human quasi-stiffness in
+  walking (stance knee ~ 4 N*m/rad/kg, Shamaei et al. 2013), and the swing references from Winter's
+  angles at heel strike. The GA starts around it (`ga.start`). It takes 1 step and falls at 0.91 s;
+  hand tuning (one parameter at a time over 15 of them) reached 3 steps at most.
+- `defaults()`: the shipped walking set, what `walkopt.evaluate` runs and what a parameter file's
+  missing names take. It is the walker of the robust search (`configs/robust.yaml`,
+  `examples/robust_run`) rounded to three significant figures, with k_akp at its literature value
+  (the walker's 1.05e5 changes nothing). It walks the 10 gait cycles from 16 of 21 start speeds in
+  [0.95, 1.05] and takes at least 6 steps from every one (README, "The default parameter set").
 """
 
 from __future__ import annotations
@@ -28,7 +36,8 @@ class Parameter:
 
     name: str
     unit: str
-    default: float
+    literature: float  # the literature (or reasoned hand) value: where the search starts
+    default: float  # the shipped walking set (see the module docstring)
     lower: float
     upper: float
     log: bool
@@ -41,6 +50,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "k_hfl_se",
         "N/m",
         1.0e6,
+        2.36e5,
         1.0e5,
         1.0e7,
         True,
@@ -50,6 +60,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "k_hex_se",
         "N/m",
         5.8e5,
+        4.52e6,
         6.0e4,
         6.0e6,
         True,
@@ -59,6 +70,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "k_achilles",
         "N/m",
         7.7e5,
+        3.45e5,
         1.0e5,
         4.0e6,
         True,
@@ -68,6 +80,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "k_adf",
         "N*m/rad",
         150.0,
+        72.3,
         5.0,
         3000.0,
         True,
@@ -77,7 +90,8 @@ PARAMETERS: tuple[Parameter, ...] = (
         "k_akp",
         "N/m",
         1.0e5,
-        5.0e3,
+        1.0e5,
+        5000.0,
         2.0e6,
         True,
         "ankle-knee posterior clutch (gastrocnemius-like): hand choice, 250 N*m/rad at the knee",
@@ -86,7 +100,8 @@ PARAMETERS: tuple[Parameter, ...] = (
         "k_kha",
         "N/m",
         2.0e4,
-        1.0e3,
+        1.04e4,
+        1000.0,
         1.0e6,
         True,
         "knee-hip anterior clutch (rectus-femoris-like): hand choice, 72 N*m/rad at the knee",
@@ -95,7 +110,8 @@ PARAMETERS: tuple[Parameter, ...] = (
         "k_khp",
         "N/m",
         3.0e4,
-        1.0e3,
+        1180.0,
+        1000.0,
         1.0e6,
         True,
         "knee-hip posterior clutch (hamstring-like): hand choice, 75 N*m/rad at the knee",
@@ -104,6 +120,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "k_kfl",
         "N*m/rad",
         50.0,
+        3.78,
         1.0,
         3000.0,
         True,
@@ -113,6 +130,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "k_kex",
         "N*m/rad",
         300.0,
+        717.0,
         10.0,
         5000.0,
         True,
@@ -123,16 +141,18 @@ PARAMETERS: tuple[Parameter, ...] = (
         "f_max_ap",
         "N",
         8000.0,
+        1.13e4,
         2000.0,
-        24000.0,
+        2.4e4,
         True,
         "GH2010 SOL F_max 4000 N / rho (muscle.RHO: energy-consistent lever)",
     ),
-    Parameter("l_opt_ap", "m", 0.04, 0.02, 0.08, False, "GH2010 SOL l_opt"),
+    Parameter("l_opt_ap", "m", 0.04, 0.0591, 0.02, 0.08, False, "GH2010 SOL l_opt"),
     Parameter(
         "g_ap",
         "1/N",
         1.5e-4,
+        4.43e-4,
         1.5e-5,
         1.5e-3,
         True,
@@ -142,23 +162,36 @@ PARAMETERS: tuple[Parameter, ...] = (
         "theta_ref_a",
         "rad",
         0.0,
+        0.204,
         -0.35,
         0.35,
         False,
         "swing ankle PD reference: neutral (Winter ankle at heel strike ~0 deg)",
     ),
     # -- hip: HAT PD (eq. 4) and thigh PD (eq. 5) ---------------------------------------------
-    Parameter("kp_h", "1/rad", 1.91, 0.1, 20.0, True, "GH2010 HAT PD k_p (= 1/30 deg)"),
-    Parameter("kd_h", "s/rad", 0.2, 0.01, 2.0, True, "GH2010 HAT PD k_d"),
-    Parameter("theta_h_ref", "rad", 0.105, -0.2, 0.4, False, "GH2010 HAT lean reference 6 deg"),
+    Parameter("kp_h", "1/rad", 1.91, 2.87, 0.1, 20.0, True, "GH2010 HAT PD k_p (= 1/30 deg)"),
+    Parameter("kd_h", "s/rad", 0.2, 0.586, 0.01, 2.0, True, "GH2010 HAT PD k_d"),
     Parameter(
-        "kp_t", "1/rad", 2.0, 0.1, 20.0, True, "thigh PD k_p: hand choice near GH2010's HAT gain"
+        "theta_h_ref", "rad", 0.105, 0.16, -0.2, 0.4, False, "GH2010 HAT lean reference 6 deg"
     ),
-    Parameter("kd_t", "s/rad", 0.2, 0.01, 2.0, True, "thigh PD k_d: hand choice, as GH2010's HAT"),
+    Parameter(
+        "kp_t",
+        "1/rad",
+        2.0,
+        1.78,
+        0.1,
+        20.0,
+        True,
+        "thigh PD k_p: hand choice near GH2010's HAT gain",
+    ),
+    Parameter(
+        "kd_t", "s/rad", 0.2, 0.0263, 0.01, 2.0, True, "thigh PD k_d: hand choice, as GH2010's HAT"
+    ),
     Parameter(
         "theta_t_ref",
         "rad",
-        0.40,
+        0.4,
+        0.665,
         0.0,
         0.8,
         False,
@@ -195,13 +228,13 @@ def to_normalized(p: jnp.ndarray) -> jnp.ndarray:
 
 
 def defaults() -> np.ndarray:
-    """The default physical parameter vector."""
+    """The default (walking) physical parameter vector."""
     return np.array([p.default for p in PARAMETERS])
 
 
-def default_normalized() -> np.ndarray:
-    """The default parameter vector in the optimizer's normalized box."""
-    return np.asarray(to_normalized(defaults()))
+def literature() -> np.ndarray:
+    """The literature physical parameter vector (where the search starts by default)."""
+    return np.array([p.literature for p in PARAMETERS])
 
 
 def as_dict(physical: np.ndarray) -> dict[str, float]:

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
 
 TRACE_EXTRA_CYCLES = 3  # cycles simulated past the cost horizon in traces (steady-state averages)
 CPU_BATCH_PER_DEVICE = 256  # largest batch per host device run at once (see BatchRunner.run)
+START = {"literature": params.literature, "default": params.defaults}  # ga.start -> parameter set
 TRACE_EVERY = 4  # trace sample every this many steps (2 ms at the default time step)
 METRIC_KEYS = (
     "cost", "walked", "fell", "distance_m", "steps", "gait_cycles", "fall_time_s", "sim_time_s",
@@ -222,7 +223,7 @@ def walking_objective(cfg: Config) -> Objective:
     return Objective(
         name="walking",
         dim=params.DIM,
-        x0=params.default_normalized().astype(np.float32),
+        x0=np.asarray(params.to_normalized(START[cfg.ga.start]()), np.float32),
         evaluate=evaluate,
         smooth_cost=smooth_cost,
         describe=describe,
