@@ -65,6 +65,7 @@ def main() -> int:
                 "cost_at_1": float(cost[nominal]),
                 "walked_at_1": bool(walked[nominal]),
                 "walked_by_start": [bool(w) for w in walked],
+                "steps_by_start": [int(n) for n in m["steps"][rows]],
             }
         )
     print(f"{args.starts} start speeds in [{factors[0]:.3f}, {factors[-1]:.3f}]")
@@ -73,7 +74,8 @@ def main() -> int:
         print(
             f"{r['file']}: {100 * r['fraction_walking']:.0f} % walk, median cost "
             f"{r['cost_median']:.4g}, median c_mt of the walking starts "
-            f"{'-' if walking is None else f'{walking:.4g}'}, at 1.0: {r['cost_at_1']:.4g}"
+            f"{'-' if walking is None else f'{walking:.4g}'}, at 1.0: {r['cost_at_1']:.4g}, "
+            f"fewest steps {min(r['steps_by_start'])}"
         )
     if args.json:
         args.json.write_text(

@@ -37,11 +37,17 @@ def test_same_walker_twice_scores_the_same_from_every_start(tmp_path):
     doc = json.loads(out.read_text())
     np.testing.assert_allclose(doc["factors"], [0.95, 0.975, 1.0, 1.025, 1.05], rtol=1e-6)
     a, b = doc["results"]
-    assert len(a["walked_by_start"]) == 5
+    assert len(a["walked_by_start"]) == len(a["steps_by_start"]) == 5
     # 0.3 s is not 10 gait cycles: nobody walks, and the cost is the fall branch 10 / (D + N)
     assert a["fraction_walking"] == 0.0 and a["cost_walking_median"] is None
     assert a["cost_median"] > 1.0
-    for key in ("fraction_walking", "cost_median", "cost_at_1", "walked_by_start"):
+    for key in (
+        "fraction_walking",
+        "cost_median",
+        "cost_at_1",
+        "walked_by_start",
+        "steps_by_start",
+    ):
         assert a[key] == b[key], key
 
 

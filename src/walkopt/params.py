@@ -15,7 +15,7 @@ Two parameter sets:
 - `defaults()`: the shipped walking set, what `walkopt.evaluate` runs and what a parameter file's
   missing names take. It is the walker of the robust search (`configs/robust.yaml`,
   `examples/robust_run`) rounded to three significant figures, with k_akp at its literature value
-  (the walker's 1.05e5 changes nothing). It walks the 10 gait cycles from 16 of 21 start speeds in
+  (the walker's 1.05e5 changes nothing). It walks the 10 gait cycles from 15 of 21 start speeds in
   [0.95, 1.05] and takes at least 6 steps from every one (README, "The default parameter set").
 """
 
