@@ -29,6 +29,8 @@ refine:
   smoothing_std: 0.01         # smoothed: perturbation std in the normalized box
   samples: 16                 # smoothed: antithetic pairs per step (33 rollouts a step)
   seed: 0
+pick:
+  candidates: 8               # best GA/refinement results re-run alone, cheapest first: the first that walks wins
 output:
   dir: runs/robust
   overwrite: false

@@ -165,9 +165,10 @@ def test_gesmr_groups_divide_the_population():
 def test_top_candidates_are_distinct_and_best_first():
     cfg = GA(population=16, algorithm="GESMR_GA")  # GESMR keeps an exact copy of its elite
     state = ga.evolve(ga.init(jax.random.PRNGKey(0), SPHERE, cfg), SPHERE.evaluate, 5)
-    top = ga.top_candidates(state, 4)
+    top, top_costs = ga.top_candidates(state, 4)
     assert top.shape == (4, 19)
     np.testing.assert_array_equal(top[0], state.best_x)
     assert len(np.unique(top, axis=0)) == 4
     costs = np.asarray(SPHERE.evaluate(jnp.asarray(top))["cost"])
+    np.testing.assert_allclose(top_costs, costs, rtol=1e-6)
     assert np.all(np.diff(costs) >= 0)

@@ -75,6 +75,11 @@ def test_sphere_run_writes_every_artifact(config, tmp_path, capsys):
         summary["cost"], rel=1e-5
     )  # describe() of the best
     assert summary["evaluations"] == 16 * 7 + sum(r["stage"] != "ga" for r in rows) + 2
+    # the final pick: the refined point is below the sphere's "walked" threshold (1e-3) and the
+    # cheapest candidate, so it is the first re-run alone and the result
+    tried = summary["picked_from"]
+    assert summary["walked"] and [t["label"] for t in tried] == [summary["best_from"]]
+    assert summary["best_from"].startswith("refine-") and tried[0]["cost"] < 1e-3
 
     physical = params.load_json(out / "best_params.json")
     np.testing.assert_allclose(params.to_normalized(physical), summary["best_x"], atol=1e-5)

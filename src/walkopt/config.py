@@ -107,6 +107,13 @@ class Refine(_Section):
     seed: int = Field(0, ge=0)
 
 
+class Pick(_Section):
+    """The final pick (`walkopt.pick`): up to `candidates` of the best GA and refinement results are
+    re-run alone, cheapest first; the first that walks is the result."""
+
+    candidates: int = Field(8, ge=1, le=1000)
+
+
 class Output(_Section):
     """Results folder."""
 
@@ -128,6 +135,7 @@ class Config(_Section):
     simulation: Simulation = Simulation()
     ga: GA = GA()
     refine: Refine = Refine()
+    pick: Pick = Pick()
     output: Output = Output()
     devices: Devices = Devices()
 

@@ -203,11 +203,13 @@ def evolve(
     return state
 
 
-def top_candidates(state: GAState, k: int) -> np.ndarray:
-    """Up to k distinct points, best first: the best so far, then the population by cost."""
+def top_candidates(state: GAState, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Up to k distinct points, best first, and their costs: the best so far, then the population."""
     order = np.argsort(np.asarray(state.es_state.fitness), kind="stable")
     pool = np.concatenate(
         [np.asarray(state.best_x)[None], np.asarray(state.es_state.population)[order]]
     )
+    costs = np.concatenate([[float(state.best_cost)], np.asarray(state.es_state.fitness)[order]])
     _, first = np.unique(pool, axis=0, return_index=True)
-    return pool[np.sort(first)[:k]]
+    keep = np.sort(first)[:k]
+    return pool[keep], costs[keep]

@@ -149,7 +149,7 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
     import numpy as np
     from rich.console import Console
 
-    from walkopt import ga, params, refine, runs
+    from walkopt import ga, params, pick, refine, runs
     from walkopt.objective import make_objective
 
     objective = make_objective(cfg)
@@ -279,7 +279,7 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
         if cfg.refine.method == "none" or cfg.refine.iterations == 0:
             candidates = np.zeros((0, objective.dim), np.float32)
         else:
-            candidates = ga.top_candidates(ga_state, cfg.refine.top_k)
+            candidates = ga.top_candidates(ga_state, cfg.refine.top_k)[0]
         r_task = progress.add_task(
             f"refine {cfg.refine.method}",
             total=len(candidates) * cfg.refine.iterations,
@@ -343,10 +343,15 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
     complete = stop.signum is None
     if complete:
         save("done")
-    best_x, best_cost, best_stage = np.asarray(ga_state.best_x), float(ga_state.best_cost), "ga"
-    for result in done_refine:
-        if result["cost"] < best_cost:
-            best_x, best_cost, best_stage = np.asarray(result["x"]), result["cost"], "refine"
+    finalists = [
+        pick.Candidate(f"ga-{i + 1}", x, float(c))
+        for i, (x, c) in enumerate(zip(*ga.top_candidates(ga_state, cfg.pick.candidates)))
+    ]
+    finalists += [
+        pick.Candidate(f"refine-{i + 1}", np.asarray(r["x"]), r["cost"])
+        for i, r in enumerate(done_refine)
+    ]
+    best = min(finalists, key=lambda c: c.search_cost)
     summary = {
         "problem": objective.name,
         "algorithm": cfg.ga.algorithm,
@@ -356,26 +361,36 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
         "evaluations": evaluations,
         "ga_best_cost": float(ga_state.best_cost),
         "refined_cost": min((r["cost"] for r in done_refine), default=None),
-        "best_cost": best_cost,
-        "best_from": best_stage,
+        "best_cost": best.search_cost,
+        "best_from": best.label,
         "walked": None,
         "devices": jax.device_count(),
         "processes": jax.process_count(),
         "wall_s": wall(),
-        "best_x": [float(v) for v in best_x],
+        "best_x": [float(v) for v in best.x],
     }
     if writer:
         # cheapest and most valuable first: a failure in trace/describe keeps the parameters
         if objective.dim == params.DIM:
-            params.save_json(run_dir / "best_params.json", np.asarray(params.to_physical(best_x)))
+            params.save_json(run_dir / "best_params.json", np.asarray(params.to_physical(best.x)))
         runs.write_json(run_dir / "summary.json", summary)
         if complete:
-            metrics = objective.evaluate(jax.numpy.asarray(best_x)[None])
-            summary["walked"] = bool(np.asarray(metrics["walked"])[0])
+            chosen = pick.pick(objective.evaluate, finalists, cfg.pick.candidates)
+            best = chosen.candidate
+            summary.update(
+                best_cost=best.search_cost,
+                best_from=best.label,
+                best_x=[float(v) for v in best.x],
+                walked=chosen.walked,
+                picked_from=list(chosen.tried),
+            )
+            if objective.dim == params.DIM:
+                physical = np.asarray(params.to_physical(best.x))
+                params.save_json(run_dir / "best_params.json", physical)
             if objective.trace is not None:
-                runs.write_npz(run_dir / "trace.npz", objective.trace(best_x))
+                runs.write_npz(run_dir / "trace.npz", objective.trace(best.x))
             if objective.describe is not None:
-                summary = {**objective.describe(best_x), **summary}
+                summary = {**objective.describe(best.x), **summary}
             runs.write_json(run_dir / "summary.json", summary)
 
     if not complete:
@@ -389,9 +404,9 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
     if writer:
         print(f"results: {run_dir}")
         print(
-            f"best cost {best_cost:.6g} (GA {summary['ga_best_cost']:.6g}, "
+            f"best cost {best.search_cost:.6g} from {best.label} (GA {summary['ga_best_cost']:.6g}, "
             f"refined {_fmt(summary['refined_cost'])}), "
-            f"walked: {'yes' if summary['walked'] else 'no'}, "
+            f"walks alone: {'yes' if summary['walked'] else 'no'}, "
             f"{evaluations} evaluations in {summary['wall_s']:.1f} s"
         )
     return 0

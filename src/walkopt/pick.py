@@ -1,0 +1,61 @@
+"""The final pick of a search: the best candidates re-run alone, cheapest first; the first that walks.
+
+A candidate scored inside a population batch can fall when it is rolled out alone: float32 roundoff
+of another batch layout decides the fate of a walker on the edge of falling (README, "Robust
+walkers"). A results folder must report what `walkopt.evaluate` reproduces, so the search's best
+candidates (the GA's and the refinement's) are re-run one at a time, in order of their search cost,
+and the first that completes its gait cycles alone is the result. If none does, the cheapest is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class Candidate:
+    """A point of the normalized box with the cost the search gave it."""
+
+    label: str  # where it comes from: "ga-1" (the GA's best), "ga-2", ..., "refine-1", ...
+    x: np.ndarray
+    search_cost: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Pick:
+    """The chosen candidate, its cost and walking re-run alone, and every candidate re-run."""
+
+    candidate: Candidate
+    cost: float
+    walked: bool
+    tried: tuple[dict, ...]
+
+
+def pick(
+    evaluate: Callable[[jax.Array], dict[str, jax.Array]],
+    candidates: Sequence[Candidate],
+    limit: int,
+) -> Pick:
+    """Re-run up to `limit` distinct candidates alone, cheapest search cost first, until one walks."""
+    seen: set[bytes] = set()
+    order = []
+    for c in sorted(candidates, key=lambda c: c.search_cost):
+        key = np.asarray(c.x, np.float32).tobytes()
+        if key not in seen:
+            seen.add(key)
+            order.append(c)
+    tried: list[dict] = []
+    for c in order[: max(limit, 1)]:
+        m = evaluate(jnp.asarray(c.x, jnp.float32)[None])
+        cost, walked = float(np.asarray(m["cost"])[0]), bool(np.asarray(m["walked"])[0])
+        tried.append(
+            {"label": c.label, "search_cost": c.search_cost, "cost": cost, "walked": walked}
+        )
+        if walked:
+            return Pick(c, cost, True, tuple(tried))
+    return Pick(order[0], tried[0]["cost"], False, tuple(tried))

@@ -1,0 +1,43 @@
+"""The final pick: candidates re-run alone, cheapest search cost first, until one walks."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from walkopt import pick
+
+
+def _evaluate_with(walks: dict[float, bool], calls: list[float]):
+    """An evaluate over 1-D points whose first coordinate names the candidate; cost alone = 2 x."""
+
+    def evaluate(x):
+        key = round(float(np.asarray(x)[0, 0]), 6)
+        calls.append(key)
+        return {"cost": jnp.asarray([2.0 * key]), "walked": jnp.asarray([walks[key]])}
+
+    return evaluate
+
+
+def _candidates(*xs: float) -> list[pick.Candidate]:
+    return [pick.Candidate(f"c{x}", np.array([x], np.float32), x) for x in xs]
+
+
+def test_the_cheapest_candidate_that_walks_alone_wins_and_the_rest_are_not_run():
+    calls: list[float] = []
+    evaluate = _evaluate_with({0.1: False, 0.2: True, 0.3: True}, calls)
+    chosen = pick.pick(evaluate, _candidates(0.3, 0.1, 0.2), limit=8)
+    assert chosen.candidate.label == "c0.2" and chosen.walked
+    assert chosen.cost == pytest.approx(0.4)  # the cost re-run alone, not the search's
+    assert calls == [0.1, 0.2]
+    assert [t["label"] for t in chosen.tried] == ["c0.1", "c0.2"]
+    assert chosen.tried[0]["search_cost"] == 0.1 and chosen.tried[0]["cost"] == pytest.approx(0.2)
+    assert chosen.tried[0]["walked"] is False and chosen.tried[1]["walked"] is True
+
+
+def test_when_none_walks_the_cheapest_is_kept_and_the_limit_holds():
+    calls: list[float] = []
+    evaluate = _evaluate_with({0.1: False, 0.2: False, 0.3: True}, calls)
+    # 0.1 twice (the GA's best is also in its population): run once; the limit stops before 0.3
+    chosen = pick.pick(evaluate, _candidates(0.2, 0.1, 0.3, 0.1), limit=2)
+    assert chosen.candidate.label == "c0.1" and not chosen.walked
+    assert calls == [0.1, 0.2]
