@@ -15,6 +15,7 @@ ga:
   population: 256
   generations: 50
   mutation_std: 0.05
+  start: literature
   init_std: 0.1
   elite_ratio: 0.25
   seed: 0
@@ -27,8 +28,10 @@ refine:
   smoothing_std: 0.01
   samples: 16
   seed: 0
+pick:
+  candidates: 8
 output:
-  dir: runs/default_v3
+  dir: runs/default_pick
   overwrite: false
 devices:
   count: 0
