@@ -1,8 +1,9 @@
-"""Full rollouts of the default parameter set and of the shipped walkers (examples/example_run and
-examples/robust_run, found by the search): per leg and cycle the events come in the paper's order TO -> 48 deg -> max extension ->
-HS -> FF -> max stance flexion (Fig. 3), and so the knee FSM visits 2, 3, 4, 1 and the ankle FSM
-3, 1, 2."""
+"""Full rollouts of the default parameter set and of the shipped walkers (examples/*_run, found by
+the search), each under its own run's simulation config: per leg and cycle the events come in the
+paper's order TO -> 48 deg -> max extension -> HS -> FF -> max stance flexion (Fig. 3), and so the
+knee FSM visits 2, 3, 4, 1 and the ankle FSM 3, 1, 2."""
 
+import dataclasses
 from pathlib import Path
 
 import jax
@@ -11,20 +12,23 @@ import numpy as np
 import pytest
 from sequences import visits
 
-from walkopt import control, params, sim
+from walkopt import config, control, params, problem, sim
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 ORDER = ["TO", "K48", "MAXEXT", "HS", "FF", "MAXFLEX"]
 
 
-@pytest.mark.parametrize("run", ["defaults", "example_run", "robust_run"])
+RUNS = sorted(p.parent.name for p in EXAMPLES.glob("*_run/best_params.json"))
+
+
+@pytest.mark.parametrize("run", ["defaults", *RUNS])
 def test_event_sequence_per_cycle_follows_the_paper(run: str):
-    s = sim.build(sim.SimConfig(time_limit=6.0))
-    walker = (
-        params.defaults()
-        if run == "defaults"
-        else params.load_json(EXAMPLES / run / "best_params.json")
-    )
+    if run == "defaults":
+        cfg, walker = sim.SimConfig(), params.defaults()
+    else:
+        cfg = problem.sim_config(config.load_config(EXAMPLES / run / "config.yaml"))
+        walker = params.load_json(EXAMPLES / run / "best_params.json")
+    s = sim.build(dataclasses.replace(cfg, time_limit=6.0))
     p = jnp.asarray(walker, jnp.float32)
     st, out = jax.jit(lambda p: sim.record(s, p, every=1))(p)
     events, fsm = np.asarray(out.events), np.asarray(out.fsm)
