@@ -100,6 +100,8 @@ BAD = [
         "refine.method: must be 'adam', 'lbfgs', 'smoothed' or 'none', got 'sgd'",
     ),
     ("problem: running\n", "problem: must be 'walking', 'sphere' or 'rastrigin'"),
+    ("ga:\n  start: hand\n", "ga.start: must be 'literature' or 'default', got 'hand'"),
+    ("pick:\n  candidates: 0\n", "pick.candidates: must be >= 1, got 0"),
     ("ga: 5\n", "ga: expected a mapping, got 5"),
     ("output:\n  overwrite: maybe\n", "output.overwrite: expected true or false, got 'maybe'"),
     ("- 1\n- 2\n", "expected a mapping at the top level, got list"),

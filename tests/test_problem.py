@@ -69,3 +69,10 @@ def test_a_real_fall_gets_the_fall_cost():
     m = {k: np.asarray(v) for k, v in obj.evaluate(params.to_normalized(weak)[None]).items()}
     assert bool(m["fell"][0]) and not bool(m["walked"][0])
     assert m["cost"][0] == pytest.approx(10.0 / (max(m["distance_m"][0], 0) + m["steps"][0]))
+
+
+def test_ga_start_picks_the_center_of_the_initial_population():
+    for start, physical in (("literature", params.literature()), ("default", params.defaults())):
+        obj = problem.walking_objective(config.parse_config({"ga": {"start": start}}))
+        np.testing.assert_allclose(params.to_physical(obj.x0), physical, rtol=1e-5)
+    assert not np.allclose(params.literature(), params.defaults())
