@@ -1,7 +1,7 @@
 """Full rollouts of the default parameter set and of the shipped walkers (examples/*_run, found by
 the search), each under its own run's simulation config: per leg and cycle, from the leg's second
-toe off on, the events come in the paper's order TO -> 48 deg -> max extension -> HS -> FF -> max stance flexion (Fig. 3), and so the
-knee FSM visits 2, 3, 4, 1 and the ankle FSM 3, 1, 2."""
+toe off on, the events come in the paper's order TO -> 48 deg -> max extension -> HS -> FF -> max
+stance flexion (Fig. 3), and so the knee FSM visits 2, 3, 4, 1 and the ankle FSM 3, 1, 2."""
 
 import dataclasses
 from pathlib import Path

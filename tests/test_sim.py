@@ -133,7 +133,7 @@ def test_gradient_matches_central_differences_on_a_short_horizon():
     differences."""
     with enable_x64():
         s64 = sim.build(sim.SimConfig(dt=0.0005, time_limit=1.0))
-        x0 = jnp.asarray(np.asarray(params.to_normalized(params.defaults())), jnp.float64)
+        x0 = jnp.asarray(params.to_normalized(params.defaults()), jnp.float64)
 
         def c_mt(x):
             m = sim.rollout(s64, params.to_physical(x), 50).metrics

@@ -361,32 +361,28 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
         "evaluations": evaluations,
         "ga_best_cost": float(ga_state.best_cost),
         "refined_cost": min((r["cost"] for r in done_refine), default=None),
-        "best_cost": best.search_cost,
-        "best_from": best.label,
         "walked": None,
         "devices": jax.device_count(),
         "processes": jax.process_count(),
         "wall_s": wall(),
-        "best_x": [float(v) for v in best.x],
     }
-    if writer:
-        # cheapest and most valuable first: a failure in trace/describe keeps the parameters
+
+    def take(c: pick.Candidate, **extra: Any) -> None:
+        """Make c the run's result: its summary fields and, for the walking model, best_params.json."""
+        summary.update(
+            best_cost=c.search_cost, best_from=c.label, best_x=[float(v) for v in c.x], **extra
+        )
         if objective.dim == params.DIM:
-            params.save_json(run_dir / "best_params.json", np.asarray(params.to_physical(best.x)))
+            params.save_json(run_dir / "best_params.json", np.asarray(params.to_physical(c.x)))
+
+    if writer:
+        # cheapest and most valuable first: a failure in pick/trace/describe keeps the parameters
+        take(best)
         runs.write_json(run_dir / "summary.json", summary)
         if complete:
             chosen = pick.pick(objective.evaluate, finalists, cfg.pick.candidates)
             best = chosen.candidate
-            summary.update(
-                best_cost=best.search_cost,
-                best_from=best.label,
-                best_x=[float(v) for v in best.x],
-                walked=chosen.walked,
-                picked_from=list(chosen.tried),
-            )
-            if objective.dim == params.DIM:
-                physical = np.asarray(params.to_physical(best.x))
-                params.save_json(run_dir / "best_params.json", physical)
+            take(best, walked=chosen.walked, picked_from=list(chosen.tried))
             if objective.trace is not None:
                 runs.write_npz(run_dir / "trace.npz", objective.trace(best.x))
             if objective.describe is not None:
