@@ -11,6 +11,9 @@ simulation:
   hip_switch_event: max_knee_extension   # paper II.B.3; heel_strike follows its Discussion
   chunk_s: 0.5                # rollout chunk for early termination
   start_speed_factors: [0.98, 1.0, 1.02]   # each candidate scored by its worst start: robust walkers
+cost:
+  speed_range_m_s: null       # [low, high] m/s adds speed_weight per m/s outside it; null: the paper's cost
+  speed_weight: 1.0
 ga:
   algorithm: GESMR_GA         # SimpleGA | MR15_GA | SAMR_GA | GESMR_GA (see benchmarks/compare_ga.py)
   population: 256             # GESMR: 255 = 15 groups of 17

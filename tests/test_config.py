@@ -46,6 +46,16 @@ def test_shipped_configs_load():
     assert (sphere.problem, sphere.ga.population, sphere.ga.generations) == ("sphere", 32, 20)
 
 
+def test_every_shipped_config_loads_from_the_repository_root(monkeypatch):
+    monkeypatch.chdir(
+        ROOT
+    )  # paths in a config (ga.start, output.dir) are relative to the working folder
+    loaded = {p.stem: load_config(p) for p in sorted((ROOT / "configs").glob("*.yaml"))}
+    assert {"default", "robust", "speed_band", "smoke"} <= set(loaded)
+    band = loaded["speed_band"]
+    assert band.cost.speed_range_m_s == (1.0, 1.5) and Path(band.ga.start).is_file()
+
+
 def test_partial_config_fills_defaults(tmp_path):
     cfg = load_config(write(tmp_path, "ga:\n  population: 16\n"))
     assert cfg.ga.population == 16
@@ -100,7 +110,12 @@ BAD = [
         "refine.method: must be 'adam', 'lbfgs', 'smoothed' or 'none', got 'sgd'",
     ),
     ("problem: running\n", "problem: must be 'walking', 'sphere' or 'rastrigin'"),
-    ("ga:\n  start: hand\n", "ga.start: must be 'literature' or 'default', got 'hand'"),
+    ("ga:\n  start: hand\n", "ga.start: must be 'literature', 'default' or a parameter file"),
+    ("ga:\n  start: no/such.json\n", "ga.start: parameter file no/such.json does not exist"),
+    ("cost:\n  speed_range_m_s: [1.5, 1.0]\n", "cost.speed_range_m_s: must be [low, high]"),
+    ("cost:\n  speed_range_m_s: [1.0]\n", "cost.speed_range_m_s"),
+    ("cost:\n  speed_weight: -1\n", "cost.speed_weight: must be >= 0.0, got -1"),
+    ("cost:\n  speed: 1.2\n", "cost.speed: unknown key"),
     ("pick:\n  candidates: 0\n", "pick.candidates: must be >= 1, got 0"),
     ("ga: 5\n", "ga: expected a mapping, got 5"),
     ("output:\n  overwrite: maybe\n", "output.overwrite: expected true or false, got 'maybe'"),

@@ -61,6 +61,44 @@ def test_cost_is_eq6_for_a_fall_and_eq8_for_a_walker():
     assert float(cost.cost(walker, mass)) < float(cost.cost(fell, mass))
 
 
+def test_speed_band_adds_its_weight_per_m_s_outside_the_band():
+    mass = 81.9
+    walker = _metrics(
+        distance=12.0, steps=20, cycles=10, work_ce=420.0, done=True, finish_time=15.0
+    )  # 0.8 m/s
+    c_mt = 420.0 / (mass * 9.81 * 12.0)
+    assert float(cost.mean_speed(walker)) == pytest.approx(0.8)
+    slow = cost.SpeedBand(1.0, 1.5, weight=2.0)
+    assert float(cost.cost(walker, mass, slow)) == pytest.approx(c_mt + 2.0 * 0.2)
+    fast = cost.SpeedBand(0.5, 0.7, weight=1.0)
+    assert float(cost.cost(walker, mass, fast)) == pytest.approx(c_mt + 0.1)
+    inside = cost.SpeedBand(0.7, 0.9)
+    assert float(cost.cost(walker, mass, inside)) == pytest.approx(c_mt)
+    # a fall keeps eq. 6 whatever the band
+    fell = _metrics(distance=2.5, steps=4, cycles=2, fallen=True, fall_time=3.1)
+    assert float(cost.cost(fell, mass, slow)) == pytest.approx(10.0 / 6.5)
+    assert float(cost.mean_speed(fell)) == 0.0
+
+
+def test_config_speed_band_reaches_the_rollout_cost():
+    doc = {"simulation": {"gait_cycles": 2, "time_limit_s": 4.0}}
+    free = problem.walking_objective(config.parse_config(doc))
+    banded = problem.walking_objective(
+        config.parse_config({**doc, "cost": {"speed_range_m_s": [2.0, 3.0], "speed_weight": 1.0}})
+    )
+    x = params.to_normalized(params.defaults())[None]
+    a = {k: np.asarray(v)[0] for k, v in free.evaluate(x).items()}
+    b = {k: np.asarray(v)[0] for k, v in banded.evaluate(x).items()}
+    assert a["walked"] and b["walked"]
+    v = a["distance_m"] / a["sim_time_s"]
+    assert a["mean_speed_m_s"] == pytest.approx(v, rel=1e-5) and 0.8 < v < 2.0
+    assert a["cost"] == pytest.approx(a["cost_of_transport"], rel=1e-6)
+    assert b["cost"] == pytest.approx(a["cost"] + 2.0 - v, rel=1e-5)
+    # the differentiable cost carries the band too (its unchunked rollout differs in roundoff)
+    g = banded.smooth_cost(jax.numpy.asarray(x[0]))
+    assert float(g) == pytest.approx(b["cost"], abs=0.01)
+
+
 def test_a_real_fall_gets_the_fall_cost():
     cfg = config.parse_config({"simulation": {"gait_cycles": 10, "time_limit_s": 3.0}})
     obj = problem.walking_objective(cfg)
@@ -76,3 +114,12 @@ def test_ga_start_picks_the_center_of_the_initial_population():
         obj = problem.walking_objective(config.parse_config({"ga": {"start": start}}))
         np.testing.assert_allclose(params.to_physical(obj.x0), physical, rtol=1e-5)
     assert not np.allclose(params.literature(), params.defaults())
+
+
+def test_ga_start_from_a_parameter_file(tmp_path):
+    start = params.literature()
+    start[params.INDEX["kp_h"]] *= 1.1
+    params.save_json(tmp_path / "best_params.json", start)
+    cfg = config.parse_config({"ga": {"start": str(tmp_path / "best_params.json")}})
+    obj = problem.walking_objective(cfg)
+    np.testing.assert_allclose(params.to_physical(obj.x0), start, rtol=1e-5)

@@ -83,10 +83,48 @@ class GA(_Section):
     population: int = Field(256, ge=4, le=1_000_000)
     generations: int = Field(50, ge=1, le=1_000_000)
     mutation_std: Number = Field(0.05, gt=0.0, le=1.0)
-    start: Literal["literature", "default"] = "literature"  # the initial population's center
+    start: str = "literature"
+    """The initial population's center: `literature`, `default` (the walking set) or a parameter
+    file (`best_params.json` of an earlier run, relative to the working folder)."""
     init_std: Number = Field(0.1, ge=0.0, le=1.0)
     elite_ratio: Number = Field(0.25, gt=0.0, lt=1.0)
     seed: int = Field(0, ge=0, lt=2**32)
+
+    @field_validator("start")
+    @classmethod
+    def _start_known(cls, v: str) -> str:
+        if v in ("literature", "default"):
+            return v
+        if not v.endswith(".json"):
+            raise ValueError(
+                f"ga.start: must be 'literature', 'default' or a parameter file (.json), got {v!r}"
+            )
+        if not Path(v).is_file():
+            raise ValueError(f"ga.start: parameter file {v} does not exist")
+        return v
+
+
+class Cost(_Section):
+    """The cost (paper eq. 6-8); `speed_range_m_s` adds `speed_weight` per m/s of mean walking
+    speed outside the range to c_mt (see `walkopt.cost.SpeedBand`); null is the paper's cost."""
+
+    speed_range_m_s: (
+        Annotated[
+            tuple[Number, Number],
+            BeforeValidator(lambda v: tuple(v) if isinstance(v, list) else v),
+        ]
+        | None
+    ) = None
+    speed_weight: Number = Field(1.0, ge=0.0, le=1000.0)
+
+    @field_validator("speed_range_m_s")
+    @classmethod
+    def _range_ordered(cls, v: tuple[float, float] | None) -> tuple[float, float] | None:
+        if v is not None and not 0.0 <= v[0] < v[1] <= 5.0:
+            raise ValueError(
+                f"cost.speed_range_m_s: must be [low, high] with 0 <= low < high <= 5, got {list(v)}"
+            )
+        return v
 
 
 class Refine(_Section):
@@ -133,6 +171,7 @@ class Config(_Section):
     problem: Literal["walking", "sphere", "rastrigin"] = "walking"
     subject: Subject = Subject()
     simulation: Simulation = Simulation()
+    cost: Cost = Cost()
     ga: GA = GA()
     refine: Refine = Refine()
     pick: Pick = Pick()

@@ -25,11 +25,12 @@ if TYPE_CHECKING:
 
 TRACE_EXTRA_CYCLES = 3  # cycles simulated past the cost horizon in traces (steady-state averages)
 CPU_BATCH_PER_DEVICE = 256  # largest batch per host device run at once (see BatchRunner.run)
-START = {"literature": params.literature, "default": params.defaults}  # ga.start -> parameter set
+START = {"literature": params.literature, "default": params.defaults}  # named ga.start sets
 TRACE_EVERY = 4  # trace sample every this many steps (2 ms at the default time step)
 METRIC_KEYS = (
     "cost", "walked", "fell", "distance_m", "steps", "gait_cycles", "fall_time_s", "sim_time_s",
-    "positive_work_J", "cost_of_transport", "ankle_pd_work_J", "joint_limit_work_J",
+    "mean_speed_m_s", "positive_work_J", "cost_of_transport", "ankle_pd_work_J",
+    "joint_limit_work_J",
 )  # fmt: skip
 
 
@@ -45,12 +46,29 @@ def sim_config(cfg: Config) -> sim.SimConfig:
     )
 
 
-def metrics(s: sim.Simulator, st: sim.State) -> dict[str, jnp.ndarray]:
-    """Named metrics of a (batch of) final state(s)."""
+def speed_band(cfg: Config) -> cost_mod.SpeedBand | None:
+    """The cost's speed band of a validated config (None: the paper's cost)."""
+    c = cfg.cost
+    if c.speed_range_m_s is None:
+        return None
+    low, high = c.speed_range_m_s
+    return cost_mod.SpeedBand(float(low), float(high), float(c.speed_weight))
+
+
+def start_point(cfg: Config) -> np.ndarray:
+    """The physical parameters `ga.start` names: a named set or a parameter file."""
+    name = cfg.ga.start
+    return START[name]() if name in START else params.load_json(name)
+
+
+def metrics(
+    s: sim.Simulator, st: sim.State, band: cost_mod.SpeedBand | None = None
+) -> dict[str, jnp.ndarray]:
+    """Named metrics of a (batch of) final state(s); the cost with the speed band, if any."""
     m = st.metrics
     t = st.data.time
     return {
-        "cost": cost_mod.cost(m, s.cfg.mass),
+        "cost": cost_mod.cost(m, s.cfg.mass, band),
         "walked": m.done,
         "fell": m.fallen,
         "distance_m": m.distance,
@@ -58,6 +76,7 @@ def metrics(s: sim.Simulator, st: sim.State) -> dict[str, jnp.ndarray]:
         "gait_cycles": m.cycles,
         "fall_time_s": jnp.where(m.fallen, m.fall_time, jnp.nan),
         "sim_time_s": jnp.where(m.done, m.finish_time, t),
+        "mean_speed_m_s": jnp.where(m.done, cost_mod.mean_speed(m), jnp.nan),
         "positive_work_J": m.work_ce,
         "cost_of_transport": cost_mod.cost_of_transport(m.work_ce, s.cfg.mass, m.distance),
         "ankle_pd_work_J": m.work_ankle_pd,
@@ -71,12 +90,13 @@ class BatchRunner:
 
     s: sim.Simulator
     chunk_steps: int
+    band: cost_mod.SpeedBand | None = None
 
     def __post_init__(self) -> None:
-        s, n = self.s, self.chunk_steps
+        s, n, band = self.s, self.chunk_steps, self.band
         object.__setattr__(self, "_init", jax.jit(jax.vmap(lambda p, v: sim.init(s, p, v))))
         object.__setattr__(self, "_advance", jax.jit(jax.vmap(lambda st, p: sim.run(s, st, p, n))))
-        object.__setattr__(self, "_metrics", jax.jit(lambda st: metrics(s, st)))
+        object.__setattr__(self, "_metrics", jax.jit(lambda st: metrics(s, st, band)))
         object.__setattr__(self, "_gather", jax.jit(_gather))
         object.__setattr__(self, "_scatter", jax.jit(_scatter))
 
@@ -131,7 +151,7 @@ class BatchRunner:
 def batch_runner(cfg: Config) -> BatchRunner:
     """The simulator of a config with its batch runner, in chunks of `simulation.chunk_s`."""
     s = sim.build(sim_config(cfg))
-    return BatchRunner(s, max(1, round(float(cfg.simulation.chunk_s) / s.cfg.dt)))
+    return BatchRunner(s, max(1, round(float(cfg.simulation.chunk_s) / s.cfg.dt)), speed_band(cfg))
 
 
 def worst_case(runner: BatchRunner, p: np.ndarray, factors: np.ndarray) -> dict[str, np.ndarray]:
@@ -169,8 +189,9 @@ def _shard_tree(tree: sim.State) -> sim.State:
 
 def walking_objective(cfg: Config) -> Objective:
     """The Endo & Herr walking model over the normalized 19-parameter box."""
+    x0 = np.asarray(params.to_normalized(start_point(cfg)), np.float32)
     runner = batch_runner(cfg)
-    s = runner.s
+    s, band = runner.s, runner.band
 
     factors = np.asarray(cfg.simulation.start_speed_factors, np.float32)
 
@@ -181,7 +202,7 @@ def walking_objective(cfg: Config) -> Objective:
     @jax.jit
     def smooth_cost(x: jax.Array) -> jax.Array:
         p = params.to_physical(jnp.clip(x, 0.0, 1.0))
-        return cost_mod.cost(sim.rollout(s, p, remat=True).metrics, s.cfg.mass)
+        return cost_mod.cost(sim.rollout(s, p, remat=True).metrics, s.cfg.mass, band)
 
     # traces for analysis run a few cycles past the cost's horizon (steady-state averaging)
     long = sim.build(
@@ -223,7 +244,7 @@ def walking_objective(cfg: Config) -> Objective:
     return Objective(
         name="walking",
         dim=params.DIM,
-        x0=np.asarray(params.to_normalized(START[cfg.ga.start]()), np.float32),
+        x0=x0,
         evaluate=evaluate,
         smooth_cost=smooth_cost,
         describe=describe,
