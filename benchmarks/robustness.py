@@ -47,7 +47,7 @@ def main() -> int:
     runner = problem.batch_runner(cfg)
     if args.stop_stiffness is not None:  # the same job with other soft joint stops
         s = dataclasses.replace(runner.s, lim=contact.JointLimits(k=args.stop_stiffness))
-        runner = problem.BatchRunner(s, runner.chunk_steps)
+        runner = dataclasses.replace(runner, s=s)
     factors = np.linspace(1.0 - args.band, 1.0 + args.band, args.starts, dtype=np.float32)
     nominal = int(np.argmin(np.abs(factors - 1.0)))
     p = np.repeat(np.asarray(sets, np.float32), args.starts, 0)
@@ -56,12 +56,14 @@ def main() -> int:
     for i, path in enumerate(args.files):
         rows = slice(i * args.starts, (i + 1) * args.starts)
         walked, cost = m["walked"][rows], m["cost"][rows]
+        c_mt, speed = m["cost_of_transport"][rows][walked], m["mean_speed_m_s"][rows][walked]
         results.append(
             {
                 "file": str(path),
                 "fraction_walking": float(walked.mean()),
                 "cost_median": float(np.median(cost)),
-                "cost_walking_median": float(np.median(cost[walked])) if walked.any() else None,
+                "c_mt_walking_median": float(np.median(c_mt)) if walked.any() else None,
+                "speed_walking_median": float(np.median(speed)) if walked.any() else None,
                 "cost_at_1": float(cost[nominal]),
                 "walked_at_1": bool(walked[nominal]),
                 "walked_by_start": [bool(w) for w in walked],
@@ -70,12 +72,14 @@ def main() -> int:
         )
     print(f"{args.starts} start speeds in [{factors[0]:.3f}, {factors[-1]:.3f}]")
     for r in results:
-        walking = r["cost_walking_median"]
+        walking = r["c_mt_walking_median"]
+        of_walkers = (
+            "-" if walking is None else f"{walking:.4g} at {r['speed_walking_median']:.3g} m/s"
+        )
         print(
             f"{r['file']}: {100 * r['fraction_walking']:.0f} % walk, median cost "
-            f"{r['cost_median']:.4g}, median c_mt of the walking starts "
-            f"{'-' if walking is None else f'{walking:.4g}'}, at 1.0: {r['cost_at_1']:.4g}, "
-            f"fewest steps {min(r['steps_by_start'])}"
+            f"{r['cost_median']:.4g}, median c_mt of the walking starts {of_walkers}, "
+            f"at 1.0: {r['cost_at_1']:.4g}, fewest steps {min(r['steps_by_start'])}"
         )
     if args.json:
         args.json.write_text(

@@ -39,7 +39,8 @@ def test_same_walker_twice_scores_the_same_from_every_start(tmp_path):
     a, b = doc["results"]
     assert len(a["walked_by_start"]) == len(a["steps_by_start"]) == 5
     # 0.3 s is not 10 gait cycles: nobody walks, and the cost is the fall branch 10 / (D + N)
-    assert a["fraction_walking"] == 0.0 and a["cost_walking_median"] is None
+    assert a["fraction_walking"] == 0.0 and a["c_mt_walking_median"] is None
+    assert a["speed_walking_median"] is None
     assert a["cost_median"] > 1.0
     for key in (
         "fraction_walking",
