@@ -47,9 +47,7 @@ def test_shipped_configs_load():
 
 
 def test_every_shipped_config_loads_from_the_repository_root(monkeypatch):
-    monkeypatch.chdir(
-        ROOT
-    )  # paths in a config (ga.start, output.dir) are relative to the working folder
+    monkeypatch.chdir(ROOT)  # a config's paths (ga.start, output.dir): from the working folder
     loaded = {p.stem: load_config(p) for p in sorted((ROOT / "configs").glob("*.yaml"))}
     assert {"default", "robust", "speed_band", "smoke"} <= set(loaded)
     band = loaded["speed_band"]
@@ -111,7 +109,6 @@ BAD = [
     ),
     ("problem: running\n", "problem: must be 'walking', 'sphere' or 'rastrigin'"),
     ("ga:\n  start: hand\n", "ga.start: must be 'literature', 'default' or a parameter file"),
-    ("ga:\n  start: no/such.json\n", "ga.start: parameter file no/such.json does not exist"),
     ("cost:\n  speed_range_m_s: [1.5, 1.0]\n", "cost.speed_range_m_s: must be [low, high]"),
     ("cost:\n  speed_range_m_s: [1.0]\n", "cost.speed_range_m_s"),
     ("cost:\n  speed_weight: -1\n", "cost.speed_weight: must be >= 0.0, got -1"),
@@ -162,6 +159,8 @@ def test_cli_exit_2_on_bad_input(capsys, tmp_path):
     assert "ga.populaton: unknown key" in one_line_failure(capsys, [str(bad)])
     assert "unrecognized arguments" in one_line_failure(capsys, [str(bad), "--bogus"])
     assert "required" in one_line_failure(capsys, [])
+    absent = write(tmp_path, f"ga:\n  start: {tmp_path / 'no.json'}\n")
+    assert "cannot read parameter file" in one_line_failure(capsys, [str(absent)])
 
 
 # -- property test: whatever the config / parameter file, the CLI runs or exits 2 in one line ------

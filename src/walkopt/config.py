@@ -99,9 +99,7 @@ class GA(_Section):
             raise ValueError(
                 f"ga.start: must be 'literature', 'default' or a parameter file (.json), got {v!r}"
             )
-        if not Path(v).is_file():
-            raise ValueError(f"ga.start: parameter file {v} does not exist")
-        return v
+        return v  # read when the search starts: a run's config.yaml loads anywhere
 
 
 class Cost(_Section):
