@@ -36,7 +36,7 @@ refine:
 pick:
   candidates: 8               # best GA/refinement results re-run alone, cheapest first: the first that walks wins
 output:
-  dir: runs/speed_band_2
+  dir: runs/speed_band_fine
   overwrite: false
 devices:
   count: 0                    # 0 = one host device per CPU core
