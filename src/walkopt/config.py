@@ -34,6 +34,11 @@ def _yaml_exponent(value: Any) -> Any:
     return value
 
 
+def _list_as_tuple(value: Any) -> Any:
+    """Accept a YAML list where the frozen config holds a tuple (strict mode takes no list)."""
+    return tuple(value) if isinstance(value, list) else value
+
+
 Number = Annotated[float, BeforeValidator(_yaml_exponent)]
 GAAlgorithm = Literal["SimpleGA", "MR15_GA", "SAMR_GA", "GESMR_GA"]
 GA_ALGORITHMS: tuple[str, ...] = get_args(GAAlgorithm)
@@ -62,9 +67,9 @@ class Simulation(_Section):
     time_limit_s: Number = Field(20.0, gt=0.0, le=600.0)
     hip_switch_event: Literal["max_knee_extension", "heel_strike"] = "max_knee_extension"
     chunk_s: Number = Field(0.5, gt=0.0, le=600.0)
-    start_speed_factors: Annotated[
-        tuple[Number, ...], BeforeValidator(lambda v: tuple(v) if isinstance(v, list) else v)
-    ] = Field((1.0,), min_length=1, max_length=16)
+    start_speed_factors: Annotated[tuple[Number, ...], BeforeValidator(_list_as_tuple)] = Field(
+        (1.0,), min_length=1, max_length=16
+    )
     """Each candidate is rolled out from the start state with its velocities scaled by each factor;
     its cost is the worst of them (robustness to the start; [1.0] is the paper's single run)."""
 
@@ -106,13 +111,7 @@ class Cost(_Section):
     """The cost (paper eq. 6-8); `speed_range_m_s` adds `speed_weight` per m/s of mean walking
     speed outside the range to c_mt (see `walkopt.cost.SpeedBand`); null is the paper's cost."""
 
-    speed_range_m_s: (
-        Annotated[
-            tuple[Number, Number],
-            BeforeValidator(lambda v: tuple(v) if isinstance(v, list) else v),
-        ]
-        | None
-    ) = None
+    speed_range_m_s: Annotated[tuple[Number, Number], BeforeValidator(_list_as_tuple)] | None = None
     speed_weight: Number = Field(1.0, ge=0.0, le=1000.0)
 
     @field_validator("speed_range_m_s")
