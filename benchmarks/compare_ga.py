@@ -17,9 +17,9 @@ import time
 
 import jax
 
-from walkopt import ga
 from walkopt.config import GA_ALGORITHMS, Config, load_config
-from walkopt.objective import make_objective
+from walkopt.opt import ga
+from walkopt.opt.problems import make_objective
 
 
 def run_once(objective, cfg) -> tuple[float, float]:

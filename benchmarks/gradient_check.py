@@ -24,7 +24,7 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from walkopt import cost, params, sim  # x64 must be on before the model is built
+from walkopt.model import cost, params, sim  # x64 must be on before the model is built
 
 
 def check(s: sim.Simulator, x0: np.ndarray, seconds: float, h: float) -> dict:
@@ -32,7 +32,7 @@ def check(s: sim.Simulator, x0: np.ndarray, seconds: float, h: float) -> dict:
     n = round(seconds / s.cfg.dt)
 
     def c_mt(x: jax.Array) -> jax.Array:
-        m = sim.rollout(s, params.to_physical(x), n, remat=True).metrics
+        m = sim.rollout(s, params.Params.from_vector(params.to_physical(x)), n, remat=True).metrics
         return cost.cost_of_transport(m.work_ce, s.cfg.mass, m.distance)
 
     x = jnp.asarray(x0, jnp.float64)

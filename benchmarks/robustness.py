@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from walkopt import config, params
+from walkopt import config
+from walkopt.model import params
 
 
 def main() -> int:
@@ -42,7 +43,9 @@ def main() -> int:
         print(f"robustness: error: {e}", file=sys.stderr)
         return 2
 
-    from walkopt import contact, problem  # imports jax: after the input is known to be good
+    # imports jax: after the input is known to be good
+    from walkopt.model import contact
+    from walkopt.opt import walking as problem
 
     runner = problem.batch_runner(cfg)
     if args.stop_stiffness is not None:  # the same job with other soft joint stops

@@ -16,7 +16,7 @@ Every figure is the median of --repeats runs after compilation; compile time is 
   step and number of steps, physics only (no controls, no applied forces), as many rollouts as the
   reference population (256, or the largest measured); the full model's steps/s over it.
 - Early termination: one GA generation of random walkers around the literature set (many fall early)
-  with `problem.BatchRunner.run` compacting the survivors every chunk vs advancing the full batch.
+  with `opt.walking.BatchRunner.run` compacting the survivors every chunk vs advancing the full batch.
 - Gradient: `jax.grad` of one rollout's cost of transport (checkpointed steps) vs the forward run.
 Memory: the increase of the process's peak RSS during a measurement (0 when below an earlier peak)
 and XLA's compiled temporary buffer size.
@@ -110,8 +110,8 @@ def bench_population(s: Any, p: Any, population: int, repeats: int) -> dict[str,
     import jax.numpy as jnp
     import numpy as np
 
-    from walkopt import sim
-    from walkopt.objective import population_sharding
+    from walkopt.model import params, sim
+    from walkopt.opt.sharding import population_sharding
 
     n = s.cfg.n_steps
     batch = jnp.asarray(np.tile(np.asarray(p, np.float32), (population, 1)))
@@ -119,7 +119,9 @@ def bench_population(s: Any, p: Any, population: int, repeats: int) -> dict[str,
     if sharding is not None:
         batch = jax.device_put(batch, sharding)
     rss0 = peak_rss_mib()
-    compiled, compile_s, temp = compile_timed(jax.vmap(lambda q: sim.rollout(s, q, n)), batch)
+    compiled, compile_s, temp = compile_timed(
+        jax.vmap(lambda q: sim.rollout(s, params.Params.from_vector(q), n)), batch
+    )
     run_s = median_time(lambda: compiled(batch), repeats)
     return {
         "population": population,
@@ -179,9 +181,9 @@ def bench_early(s: Any, center: Any, population: int, repeats: int) -> dict[str,
     """
     import numpy as np
 
-    from walkopt import params
     from walkopt.config import Config
-    from walkopt.problem import BatchRunner
+    from walkopt.model import params
+    from walkopt.opt.walking import BatchRunner
 
     rng = np.random.default_rng(SEED)
 
@@ -220,12 +222,12 @@ def bench_gradient(s: Any, p: Any, repeats: int) -> dict[str, Any]:
     import jax.numpy as jnp
     import numpy as np
 
-    from walkopt import cost, sim
+    from walkopt.model import cost, params, sim
 
     n = s.cfg.n_steps
 
     def transport_cost(q: jax.Array) -> jax.Array:
-        m = sim.rollout(s, q, n, remat=True).metrics
+        m = sim.rollout(s, params.Params.from_vector(q), n, remat=True).metrics
         return cost.cost_of_transport(m.work_ce, s.cfg.mass, m.distance)
 
     q = jnp.asarray(p, jnp.float32)
@@ -331,7 +333,7 @@ def main() -> None:
     import jax
     import numpy as np
 
-    from walkopt import params, sim
+    from walkopt.model import params, sim
 
     gpu = jax.default_backend() == "gpu"
     populations = args.populations or list(

@@ -1,4 +1,5 @@
 # Quick end-to-end check of the walking pipeline (well under a minute).
+#   python -m walkopt.search configs/smoke.yaml
 problem: walking
 simulation:
   gait_cycles: 1
@@ -7,9 +8,7 @@ ga:
   population: 8
   generations: 2
 refine:
-  method: smoothed
   iterations: 2
-  top_k: 1
-  samples: 4
+  samples: 4                  # 9 rollouts a step
 output:
   dir: runs/smoke

@@ -8,8 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from walkopt import analysis
-from walkopt.analysis import EVENTS, PCT, TRACE_KEYS, TraceError
+from walkopt.analysis import gait as analysis
+from walkopt.model import reference, vocab
+from walkopt.model import trace as trace_format
+from walkopt.model.reference import PCT
+from walkopt.model.trace import TRACE_KEYS, TraceError
+from walkopt.model.vocab import EVENTS
 
 DT = 0.01
 HS = EVENTS.index("HS")
@@ -136,20 +140,20 @@ def test_emg_mask_wraps_around_100_percent():
 
 
 def test_reference_loaders():
-    winter = analysis.winter_angles()
+    winter = reference.winter_angles()
     assert all(m.shape == (101,) and s.shape == (101,) for m, s in winter.values())
     assert winter["hip"][0][0] == pytest.approx(19.33)  # 0 % row
     assert winter["hip"][0][1] == pytest.approx((19.33 + 18.92) / 2)  # between the 0 and 2 % rows
     assert winter["knee"][0].max() == pytest.approx(64.86)  # swing peak at 72 %
-    cgm = analysis.cgm_moments()
+    cgm = reference.cgm_moments()
     assert cgm["hip"][0][0] == pytest.approx(0.2291) and cgm["ankle"][0][50] == pytest.approx(
         1.2521
     )
-    emg = analysis.perry_emg()
+    emg = reference.perry_emg()
     assert emg["GMAX_upper"] == [(0.0, 24.0), (94.0, 100.0)]
     assert emg["IL"] == [(60.0, 72.0)]
     assert all(m in emg for muscles in analysis.UNIT_EMG.values() for m in muscles)
-    assert tuple(analysis.UNIT_EMG) == analysis.UNITS
+    assert tuple(analysis.UNIT_EMG) == vocab.UNITS
 
 
 def test_model_to_cgm_sign_conversion():
@@ -184,16 +188,16 @@ def test_table1_lists_ours_next_to_the_paper():
 def test_summarize_human_curves_agree_with_themselves():
     tr = regular_trace(n_cycles=6, mass=60.0)
     phase = np.stack([phase_of(tr, 0), phase_of(tr, 1)], axis=1)
-    winter, cgm = analysis.winter_angles(), analysis.cgm_moments()
-    for j, joint in enumerate(analysis.JOINTS):
+    winter, cgm = reference.winter_angles(), reference.cgm_moments()
+    for j, joint in enumerate(vocab.JOINTS):
         tr["joint_angle"][..., j] = np.radians(np.interp(100 * phase, PCT, winter[joint][0]))
         tr["joint_torque"][..., j] = -60.0 * np.interp(100 * phase, PCT, cgm[joint][0])
-    sol = analysis.UNITS.index("SOL")
+    sol = vocab.UNITS.index("SOL")
     tr["unit_force"][..., sol] = np.where((phase > 0.025) & (phase < 0.515), 1e3, 0.0)
     out = analysis.summarize(tr, {"mechanical_cost_of_transport": 0.05})
     json.dumps(out, allow_nan=False)
     for kind in ("angle_deg", "moment_nm_per_kg"):
-        for joint in analysis.JOINTS:
+        for joint in vocab.JOINTS:
             assert out[kind][joint]["r"] > 0.995
     assert out["angle_deg"]["knee"]["rmse"] < 1.0
     assert out["units"]["SOL"]["jaccard"] == pytest.approx(1.0)
@@ -204,17 +208,17 @@ def test_summarize_human_curves_agree_with_themselves():
 
 def test_load_trace_errors_name_the_problem(tmp_path):
     with pytest.raises(TraceError, match="not found"):
-        analysis.load_trace(tmp_path / "trace.npz")
+        trace_format.load(tmp_path / "trace.npz")
     tr = regular_trace()
     del tr["grf"]
     np.savez(tmp_path / "partial.npz", **tr)
     with pytest.raises(TraceError, match="grf"):
-        analysis.load_trace(tmp_path / "partial.npz")
+        trace_format.load(tmp_path / "partial.npz")
     (tmp_path / "bad.npz").write_bytes(b"not a zip archive")
     with pytest.raises(TraceError, match="cannot read"):
-        analysis.load_trace(tmp_path / "bad.npz")
+        trace_format.load(tmp_path / "bad.npz")
     np.savez(tmp_path / "ok.npz", **regular_trace())
-    assert set(analysis.load_trace(tmp_path / "ok.npz")) == set(TRACE_KEYS)
+    assert set(trace_format.load(tmp_path / "ok.npz")) == set(TRACE_KEYS)
 
 
 def test_too_few_cycles_is_a_trace_error():
@@ -229,10 +233,10 @@ def test_muscle_cost_of_transport_by_hand():
     # SOL: 2 * 70 W * 4 s / (70 kg * g * 4.8 m) = 560 / (70 * 9.81 * 4.8) = 0.16989...
     trace = regular_trace(6, mass=70.0)
     power = np.zeros((trace["t"].size, 2, 3))
-    power[..., analysis.MUSCLES.index("SOL")] = 70.0
-    power[..., analysis.MUSCLES.index("HFL")] = 35.0
+    power[..., vocab.MUSCLES.index("SOL")] = 70.0
+    power[..., vocab.MUSCLES.index("HFL")] = 35.0
     trace["ce_power"] = power
     shares = analysis.muscle_cost_of_transport(trace, skip=2, n=10)
-    assert shares["SOL"] == pytest.approx(560.0 / (70.0 * analysis.GRAVITY * 4.8), rel=1e-9)
+    assert shares["SOL"] == pytest.approx(560.0 / (70.0 * vocab.GRAVITY * 4.8), rel=1e-9)
     assert shares["HFL"] == pytest.approx(shares["SOL"] / 2, rel=1e-9)
     assert shares["HEX"] == 0.0

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from walkopt import body
+from walkopt import body as body_cli
+from walkopt.model import body
 
 H, M = 1.87, 81.9
 
@@ -171,7 +172,7 @@ def test_mjx_matches_mujoco_c(model: mujoco.MjModel) -> None:
 def test_cli_writes_loadable_model(tmp_path, capsys) -> None:
     out = tmp_path / "walker.xml"
     assert (
-        body.main(["--out", str(out), "--height", "1.6", "--mass", "55", "--timestep", "0.001"])
+        body_cli.main(["--out", str(out), "--height", "1.6", "--mass", "55", "--timestep", "0.001"])
         == 0
     )
     assert str(out) in capsys.readouterr().out
@@ -185,9 +186,7 @@ def test_cli_writes_loadable_model(tmp_path, capsys) -> None:
 @pytest.mark.parametrize("bad", [["--height", "-1"], ["--mass", "abc"], ["--timestep", "0"]])
 def test_cli_rejects_bad_values(tmp_path, capsys, bad: list[str]) -> None:
     out = tmp_path / "walker.xml"
-    with pytest.raises(SystemExit) as exc:
-        body.main(["--out", str(out), *bad])
-    assert exc.value.code == 2
+    assert body_cli.main(["--out", str(out), *bad]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "error" in err
+    assert err.count("\n") == 1 and err.startswith("walkopt.body: error: argument --")
     assert not out.exists()

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from walkopt import clutch as cl
+from walkopt.model import clutch as cl
 
 HIP, KNEE, ANKLE = 0, 1, 2
 # Expected sign of the joint torque of a unit in tension, [hip, knee, ankle]:

@@ -13,8 +13,9 @@ import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from walkopt import params, search
+from walkopt import search
 from walkopt.config import Config, ConfigError, load_config, parse_config
+from walkopt.model import params
 
 ROOT = Path(__file__).resolve().parents[1]
 

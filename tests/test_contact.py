@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from walkopt import contact, params, sim
+from walkopt.model import contact, kinematics, params, sim, start
 
 GP = contact.ground_params(80.0)
 BW = 80.0 * contact.G
@@ -86,18 +86,19 @@ def test_limits_push_back_only_beyond_range():
 def _drop(dt: float, seconds: float, kp: float = 3000.0, kd: float = 60.0, height: float = 0.05):
     """Drop the body from `height` with all leg joints held at 0 by a PD; returns traces."""
     s = sim.build(sim.SimConfig(dt=dt))
-    p = jnp.asarray(params.defaults(), jnp.float32)
-    st = sim.init(s, p)
+    p = params.Params.from_vector(jnp.asarray(params.defaults(), jnp.float32))
+    st = start.init(s, p)
     qpos = jnp.zeros(9).at[1].set(height)
     st = st.replace(data=st.data.replace(qpos=qpos, qvel=jnp.zeros(9)))
-    st = st.replace(ground=contact.init_contact(sim.site_positions(s.geo, qpos)[:, 0]))
+    st = st.replace(ground=contact.init_contact(kinematics.site_positions(s.geo, qpos)[:, 0]))
 
     def body(c, _):
-        k = sim.sense(s, c)
-        c, grf, damp = sim.ground(s, c, k)
-        tau = -kp * k.q - kd * k.qd
-        d = sim.integrate(s, c.data, k.jac, tau, jnp.full((2, 3), kd), grf, damp)
-        return c.replace(data=d), (grf, k.pts, d.qpos)
+        x = sim.ground(s, sim.sense(s, sim.Step(s0=c, s=c, p=p)))
+        tau = -kp * x.k.q - kd * x.k.qd
+        z = jnp.zeros((2, 3))
+        a = sim.Actuation(tau, jnp.zeros((2, 9)), z[:, 0], z, z + kd, c.l_ce, z, z, z, z[:, 0])
+        x = sim.integrate(s, x.replace(a=a, engage=jnp.zeros((2, 6), bool)))
+        return x.s, (x.grf, x.k.pts, x.s.data.qpos)
 
     n = round(seconds / dt)
     _, (grf, pts, qpos) = jax.jit(lambda c: jax.lax.scan(body, c, None, length=n))(st)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from sequences import visits
 
-from walkopt import analysis, control
+from walkopt.model import control, params, reference
 
 BW = 800.0
 DT = 0.001
@@ -25,7 +25,7 @@ def _synthetic_cycles(n_cycles: int = 2, period: float = 1.1):
     pct = _percent(n_cycles, period)
     heel = np.where(pct < 45.0, 0.6 * BW, 0.0)
     ball = np.where((pct > 8.0) & (pct < 60.0), 0.7 * BW, 0.0)
-    knee_deg = np.interp(pct, analysis.PCT, analysis.winter_angles()["knee"][0])
+    knee_deg = np.interp(pct, reference.PCT, reference.winter_angles()["knee"][0])
     knee = np.radians(knee_deg)
     knee_vel = np.gradient(knee, DT)
     return np.stack([heel, ball], -1), knee, knee_vel
@@ -131,7 +131,9 @@ def test_soleus_feedback_only_between_foot_flat_and_toe_off():
 
 def test_hip_pd_picks_the_muscle_by_sign():
     cc = control.ControlConstants()
-    p = jnp.array([2.0, 0.2, 0.1, 3.0, 0.3, 0.4])
+    gains = {"kp_h": 2.0, "kd_h": 0.2, "theta_h_ref": 0.1, "kp_t": 3.0, "kd_t": 0.3}
+    vector = np.array([gains.get(n, 0.4 if n == "theta_t_ref" else 1.0) for n in params.NAMES])
+    p = params.Params.from_vector(vector)
     hat = jnp.array([0.2, 0.5])  # leaning 0.1 rad beyond the reference, pitching forward
     thigh = jnp.array([[0.0, 0.0], [0.0, 0.0]])
     s_hfl, s_hex = control.hip_stimulation(jnp.array([2, 1]), hat, thigh, p, cc)

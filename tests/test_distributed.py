@@ -14,12 +14,13 @@ import numpy as np
 import pytest
 import yaml
 
-from walkopt.objective import rastrigin
+from walkopt.opt.synthetic import rastrigin
 
 EVALUATE = """
 import sys
 import numpy as np
-from walkopt.objective import evaluate_sharded, initialize_distributed, rastrigin, shard_population
+from walkopt.opt.sharding import evaluate_sharded, initialize_distributed, shard_population
+from walkopt.opt.synthetic import rastrigin
 initialize_distributed()
 import jax
 print("INIT_OK", flush=True)
@@ -125,9 +126,10 @@ def test_two_process_search_matches_one_process(tmp_path):
 
 TWO_DEVICES = """
 import jax
-from walkopt import ga
+from walkopt.opt import ga
 from walkopt.config import GA
-from walkopt.objective import population_sharding, sphere
+from walkopt.opt.sharding import population_sharding
+from walkopt.opt.synthetic import sphere
 objective, cfg = sphere(), GA(population=16)
 state = ga.init(jax.random.PRNGKey(0), objective, cfg)
 sizes = []

@@ -5,7 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from walkopt import analysis, evaluate, params
+from walkopt import evaluate
+from walkopt.model import params
+from walkopt.model import trace as trace_format
 
 KEYS = (
     "distance_m", "steps", "gait_cycles", "fell", "fall_time_s", "sim_time_s", "positive_work_J",
@@ -32,7 +34,7 @@ def test_json_metrics_and_trace(short_config, tmp_path, capsys):
         assert out["cost"] == pytest.approx(out["cost_of_transport"])
     else:
         assert out["cost"] == pytest.approx(10.0 / (out["distance_m"] + out["steps"]), rel=1e-5)
-    tr = analysis.load_trace(trace)
+    tr = trace_format.load(trace)
     assert tr["unit_force"].shape[1:] == (2, 9) and tr["fsm"].shape[1:] == (2, 3)
     assert np.isfinite(tr["joint_torque"]).all()
 

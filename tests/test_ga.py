@@ -9,9 +9,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from walkopt import ga
 from walkopt.config import GA, GA_ALGORITHMS
-from walkopt.objective import FALL_COST, rastrigin, sanitize, sphere
+from walkopt.opt import ga
+from walkopt.opt.objective import FALL_COST, sanitize
+from walkopt.opt.synthetic import rastrigin, sphere
 
 SPHERE = sphere()
 RASTRIGIN = rastrigin()

@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 from sequences import visits
 
-from walkopt import config, control, params, problem, sim
+from walkopt import config
+from walkopt.model import control, params, sim
+from walkopt.opt import walking as problem
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 ORDER = ["TO", "K48", "MAXEXT", "HS", "FF", "MAXFLEX"]
@@ -30,7 +32,7 @@ def test_event_sequence_per_cycle_follows_the_paper(run: str):
         walker = params.load_json(EXAMPLES / run / "best_params.json")
     s = sim.build(dataclasses.replace(cfg, time_limit=8.0))
     p = jnp.asarray(walker, jnp.float32)
-    st, out = jax.jit(lambda p: sim.record(s, p, every=1))(p)
+    st, out = jax.jit(lambda p: sim.record(s, params.Params.from_vector(p), every=1))(p)
     events, fsm = np.asarray(out.events), np.asarray(out.fsm)
     for leg in (0, 1):
         # from the second toe off of the leg on (its first swing starts from the human start

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from walkopt import muscle as m
+from walkopt.model import muscle as m
 
 L_OPT = 0.1  # m
 V_MAX = 10.0  # l_opt/s

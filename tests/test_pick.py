@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from walkopt import pick
+from walkopt.opt import pick
 
 
 def _evaluate_with(walks: dict[float, bool], calls: list[float]):

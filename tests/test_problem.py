@@ -5,7 +5,10 @@ import jax
 import numpy as np
 import pytest
 
-from walkopt import config, cost, params, problem, sim
+from walkopt import config
+from walkopt.model import cost, params, sim
+from walkopt.model.state import Metrics
+from walkopt.opt import walking as problem
 
 
 def _spread(n: int, seed: int = 0) -> np.ndarray:
@@ -37,14 +40,14 @@ def test_compaction_gives_the_same_metrics_as_the_full_batch(monkeypatch):
         np.testing.assert_array_equal(split[key], np.concatenate([m[key] for m in parts]), key)
 
 
-def _metrics(**kw) -> sim.Metrics:
+def _metrics(**kw) -> Metrics:
     base = {
         "x0": 0.0, "distance": 0.0, "steps": 0, "cycles": 0, "last_leg": 0, "work_ce": 0.0,
         "work_ankle_pd": 0.0, "work_limits": 0.0, "fallen": False, "done": False,
         "fall_time": np.inf, "finish_time": np.inf,
     }  # fmt: skip
     base.update(kw)
-    return sim.Metrics(**{k: np.asarray(v) for k, v in base.items()})
+    return Metrics(**{k: np.asarray(v) for k, v in base.items()})
 
 
 def test_cost_is_eq6_for_a_fall_and_eq8_for_a_walker():

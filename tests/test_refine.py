@@ -11,9 +11,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from walkopt import refine
 from walkopt.config import Refine
-from walkopt.objective import FALL_COST, Objective, sphere
+from walkopt.opt import refine
+from walkopt.opt.objective import FALL_COST, Objective
+from walkopt.opt.synthetic import sphere
 
 SPHERE = sphere()  # minimum at 0.3; the start 0.5 is 0.2 away in every coordinate
 START_COST = 19 * 0.2**2

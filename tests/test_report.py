@@ -8,70 +8,69 @@ import subprocess
 import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 from PIL import Image
 
 from walkopt import report
+from walkopt.analysis import figures
+from walkopt.analysis.report import FIGURES
+from walkopt.model import body
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "example_run"
-GEOMETRY = {
-    "hat": 0.6,
-    "trunk": 0.5,
-    "thigh": 0.4,
-    "shank": 0.4,
-    "foot": 0.2,
-    "ankle_height": 0.05,
-    "heel_x": -0.04,
-    "toe_x": 0.12,
-    "hip_height": 0.9,
-}
 
 
 def pose(**angles: float) -> np.ndarray:
-    """qpos with root_z = 0.1 (hip at z = 1.0 m) and the given named coordinates set (others 0)."""
+    """qpos with the given named coordinates set (others 0)."""
     names = ("x", "z", "pitch", "hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l")
     q = np.zeros(9)
-    q[1] = 0.1
     for name, value in angles.items():
         q[names.index(name)] = value
     return q
 
 
-def test_zero_pose_stands_vertical():
-    p = report.stick_points(pose(), GEOMETRY)
-    np.testing.assert_allclose(p["hip"], [0.0, 1.0], atol=1e-12)
-    np.testing.assert_allclose(p["neck"], [0.0, 1.5], atol=1e-12)
-    np.testing.assert_allclose(p["vertex"], [0.0, 1.6], atol=1e-12)
-    np.testing.assert_allclose(p["knee"], [[0.0, 0.6], [0.0, 0.6]], atol=1e-12)
-    np.testing.assert_allclose(p["ankle"], [[0.0, 0.2], [0.0, 0.2]], atol=1e-12)
-    np.testing.assert_allclose(p["heel"][0], [-0.04, 0.15], atol=1e-12)
-    np.testing.assert_allclose(p["toe"][0], [0.12, 0.15], atol=1e-12)
+def test_stick_points_match_mujoco_for_random_poses():
+    """The drawing uses the model's kinematics: joint centres and contact points as MuJoCo C puts them."""
+    m = body.mj_model(1.87)
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(0)
+    qpos = rng.uniform(-0.6, 0.6, (5, 9))
+    pts = figures.stick_points(qpos, 1.87)
+    for k, q in enumerate(qpos):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        xz = lambda a: a[[0, 2]]
+        np.testing.assert_allclose(pts["hip"][k], xz(d.xpos[1]), atol=1e-5)
+        for leg, side in enumerate(body.LEGS):
+            np.testing.assert_allclose(
+                pts["knee"][k, leg], xz(d.xpos[m.body(f"shank_{side}").id]), atol=1e-5
+            )
+            np.testing.assert_allclose(
+                pts["ankle"][k, leg], xz(d.xpos[m.body(f"foot_{side}").id]), atol=1e-5
+            )
+            np.testing.assert_allclose(
+                pts["heel"][k, leg], xz(d.site_xpos[m.site(f"heel_{side}").id]), atol=1e-5
+            )
+            np.testing.assert_allclose(
+                pts["toe"][k, leg], xz(d.site_xpos[m.site(f"toe_{side}").id]), atol=1e-5
+            )
 
 
-def test_hip_flexion_puts_the_knee_in_front():
-    p = report.stick_points(pose(hip_r=0.3), GEOMETRY)
-    np.testing.assert_allclose(p["knee"][0], [0.4 * np.sin(0.3), 1.0 - 0.4 * np.cos(0.3)])
-    np.testing.assert_allclose(p["knee"][1], [0.0, 0.6], atol=1e-12)  # left leg untouched
-
-
-def test_trunk_lean_and_joint_flexion_signs():
-    # trunk leaning forward by 0.2 with hip flexion 0.2: thigh vertical, neck in front of the hip
-    p = report.stick_points(pose(pitch=0.2, hip_r=0.2), GEOMETRY)
-    np.testing.assert_allclose(p["knee"][0], [0.0, 0.6], atol=1e-12)
-    np.testing.assert_allclose(p["neck"], [0.5 * np.sin(0.2), 1.0 + 0.5 * np.cos(0.2)])
+def test_stick_figure_signs():
+    seg = body.segments(1.87)
+    zero = figures.stick_points(pose(), 1.87)
+    hip_z = body.standing_hip_height(1.87)
+    np.testing.assert_allclose(zero["hip"], [0.0, hip_z], atol=1e-6)
+    np.testing.assert_allclose(zero["vertex"], [0.0, hip_z + seg["hat"].length], atol=1e-6)
+    np.testing.assert_allclose(zero["heel"][..., 1], 0.0, atol=1e-6)  # standing on the ground
+    # hip flexion puts the knee in front; trunk lean puts the neck in front of the hip
+    assert figures.stick_points(pose(hip_r=0.3), 1.87)["knee"][0, 0] > 0.1
+    assert figures.stick_points(pose(pitch=0.2), 1.87)["neck"][0] > 0.05
     # knee flexion swings the shank back; dorsiflexion raises the toe above the heel
-    p = report.stick_points(pose(knee_r=0.5, ankle_l=0.2), GEOMETRY)
+    p = figures.stick_points(pose(knee_r=0.5, ankle_l=0.2), 1.87)
     assert p["ankle"][0, 0] < p["knee"][0, 0]
     assert p["toe"][1, 1] > p["heel"][1, 1]
-
-
-def test_model_geometry_stands_on_the_ground_at_zero_qpos():
-    geo = report.body_geometry(1.87)
-    p = report.stick_points(np.zeros(9), geo)
-    np.testing.assert_allclose(p["heel"][..., 1], 0.0, atol=1e-12)
-    np.testing.assert_allclose(p["toe"][..., 1], 0.0, atol=1e-12)
-    assert p["toe"][0, 0] - p["heel"][0, 0] == pytest.approx(0.75 * geo["foot"])
 
 
 def test_cli_writes_figures_animation_report_and_agreement(tmp_path):
@@ -80,16 +79,16 @@ def test_cli_writes_figures_animation_report_and_agreement(tmp_path):
     before = json.loads((run / "summary.json").read_text())
     assert report.main([str(run)]) == 0
     out = run / "report"
-    for name in (*report.FIGURES, "gait.gif", "report.md"):
+    for name in (*FIGURES, "gait.gif", "report.md", "agreement.json"):
         assert (out / name).stat().st_size > 0, name
     with Image.open(out / "gait.gif") as gif:
         assert gif.n_frames == pytest.approx(10.0 * 20, abs=2)  # ~10 s at 20 frames/s
     assert (out / "gait.gif").stat().st_size <= 3 * 2**20
     md = (out / "report.md").read_text()
     assert "| walking speed (m/s) |" in md and "| SOL | SOL |" in md
-    after = json.loads((run / "summary.json").read_text())
-    assert {k: after[k] for k in before} == before
-    agreement = after["agreement"]
+    # the results folder is read, not written: only report/ is new
+    assert json.loads((run / "summary.json").read_text()) == before
+    agreement = json.loads((out / "agreement.json").read_text())
     assert (
         agreement["gait"]["mechanical_cost_of_transport"] == before["mechanical_cost_of_transport"]
     )
@@ -105,7 +104,7 @@ def test_out_option_and_missing_summary(tmp_path):
     out = tmp_path / "elsewhere"
     assert report.main([str(run), "--out", str(out)]) == 0
     assert (out / "report.md").exists() and not (run / "report").exists()
-    assert set(json.loads((run / "summary.json").read_text())) == {"agreement"}
+    assert sorted(p.name for p in run.iterdir()) == ["trace.npz"]
 
 
 def test_missing_folder_exits_2_with_one_line(tmp_path):

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 import yaml
 
-from walkopt import runs
 from walkopt.config import load_config
+from walkopt.opt import checkpoint as runs
 
 GENERATIONS = 200
 CONFIG = {

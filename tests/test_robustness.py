@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from walkopt import params
+from walkopt.model import params
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks" / "robustness.py"

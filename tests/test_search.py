@@ -12,8 +12,10 @@ import numpy as np
 import pytest
 import yaml
 
-from walkopt import params, runs, search
+from walkopt import search
 from walkopt.config import load_config
+from walkopt.model import params
+from walkopt.opt import checkpoint as runs
 
 CONFIG = {
     "problem": "sphere",

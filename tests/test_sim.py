@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from jax import enable_x64
 
-from walkopt import clutch, cost, muscle, params, sim
+from walkopt.model import clutch, cost, kinematics, muscle, params, sim, start
+from walkopt.model.params import Params
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +32,7 @@ def test_contact_point_kinematics_match_mujoco(s):
         q = rng.uniform(-0.8, 0.8, 9)
         d.qpos[:] = q
         mujoco.mj_kinematics(s.mj, d)
-        ours = np.asarray(sim.site_positions(s.geo, jnp.asarray(q)))
+        ours = np.asarray(kinematics.site_positions(s.geo, jnp.asarray(q)))
         ids = [
             mujoco.mj_name2id(s.mj, mujoco.mjtObj.mjOBJ_SITE, n)
             for n in ("heel_r", "toe_r", "heel_l", "toe_l")
@@ -40,7 +41,7 @@ def test_contact_point_kinematics_match_mujoco(s):
 
 
 def test_start_pose_is_double_support_at_right_heel_strike(s):
-    pts = np.asarray(sim.site_positions(s.geo, jnp.asarray(s.q0)))
+    pts = np.asarray(kinematics.site_positions(s.geo, jnp.asarray(s.q0)))
     assert abs(pts[0, 1]) < 1e-6 and abs(pts[3, 1]) < 1e-6  # right heel and left ball on the ground
     assert pts[1, 1] > 0 and pts[2, 1] > 0  # right ball and left heel above it
     assert s.qd0[0] == pytest.approx(1.27)
@@ -48,8 +49,8 @@ def test_start_pose_is_double_support_at_right_heel_strike(s):
 
 def test_vmap_equals_stacked_single_rollouts_and_compiles_once(s):
     p = _p(3)
-    batch = jax.jit(jax.vmap(lambda p: sim.rollout(s, p, 300)))
-    single = jax.jit(lambda p: sim.rollout(s, p, 300))
+    batch = jax.jit(jax.vmap(lambda p: sim.rollout(s, Params.from_vector(p), 300)))
+    single = jax.jit(lambda p: sim.rollout(s, Params.from_vector(p), 300))
     b = batch(jnp.asarray(p))
     for i in range(3):
         one = single(jnp.asarray(p[i]))
@@ -61,10 +62,12 @@ def test_vmap_equals_stacked_single_rollouts_and_compiles_once(s):
 
 def test_nan_member_falls_and_leaves_the_rest_untouched(s):
     p = _p(4)
-    clean = jax.jit(jax.vmap(lambda p: sim.rollout(s, p, 300)))(jnp.asarray(p))
+    clean = jax.jit(jax.vmap(lambda p: sim.rollout(s, Params.from_vector(p), 300)))(jnp.asarray(p))
     bad = p.copy()
     bad[2, params.INDEX["k_kex"]] = np.nan
-    dirty = jax.jit(jax.vmap(lambda p: sim.rollout(s, p, 300)))(jnp.asarray(bad))
+    dirty = jax.jit(jax.vmap(lambda p: sim.rollout(s, Params.from_vector(p), 300)))(
+        jnp.asarray(bad)
+    )
     assert bool(dirty.metrics.fallen[2]) and not bool(clean.metrics.fallen[2])
     keep = np.array([0, 1, 3])
     np.testing.assert_array_equal(dirty.data.qpos[keep], clean.data.qpos[keep])
@@ -74,8 +77,8 @@ def test_nan_member_falls_and_leaves_the_rest_untouched(s):
 
 def test_fall_freezes_the_walker(s):
     """A walker released with its hip far too low falls at once and then stops changing."""
-    p = jnp.asarray(_p(1)[0])
-    st = sim.init(s, p)
+    p = Params.from_vector(jnp.asarray(_p(1)[0]))
+    st = start.init(s, p)
     st = st.replace(data=st.data.replace(qpos=st.data.qpos.at[1].set(-0.5)))
     st1 = sim.run(s, st, p, 5)
     st2 = sim.run(s, st1, p, 50)
@@ -91,7 +94,9 @@ def test_achilles_node_force_balance_holds_during_a_rollout(s):
     velocity range; it is not while the fibre is saturated (it cannot push, and it lengthens at
     most at its eccentric cap), which is rare under load.
     """
-    _, out = jax.jit(lambda p: sim.record(s, p, 1600, every=1))(jnp.asarray(_p(1)[0]))
+    _, out = jax.jit(lambda p: sim.record(s, Params.from_vector(p), 1600, every=1))(
+        jnp.asarray(_p(1)[0])
+    )
     achilles = np.asarray(out.unit_force[:, :, 7]) + np.asarray(out.unit_force[:, :, 6])
     residual = np.abs(np.asarray(out.node_residual))
     loaded = achilles > 200.0
@@ -110,12 +115,12 @@ def test_isometric_soleus_with_engaged_clutch_returns_what_it_stores():
     q = jnp.stack([0.2 + 0 * phase, 0.3 - 0.25 * jnp.sin(phase), 0.1 * jnp.sin(phase)], -1)
     q2 = jnp.stack([q, q], 1)  # both legs
     l_opt = jnp.array([p[params.INDEX["l_opt_ap"]], muscle.HFL.l_opt, muscle.HEX.l_opt])
-    l_ce = sim.mtu_lengths(q2[0], l_opt) - jnp.array([muscle.SOL.l_slack, 0.1, 0.13]) - 0.002
-    lengths0 = clutch.clutch_lengths(q2[0]).at[:, 4].add(l_ce[:, 0])
+    l_ce = muscle.mtu_lengths(q2[0], l_opt) - jnp.array([muscle.SOL.l_slack, 0.1, 0.13]) - 0.002
+    lengths0 = clutch.unit_lengths(q2[0], l_ce[:, 0])
     cl = clutch.init_state(lengths0, jnp.array([[0, 0, 0, 0, 1, 0]] * 2, bool))
 
     def torques(qq):
-        f_se, _, f_cl = sim.tendon_forces(l_ce, qq, cl, p)
+        f_se, _, f_cl = muscle.tendon_forces(l_ce, qq, cl, Params.from_vector(p))
         ankle = muscle.soleus_torque(f_se[:, 0], qq[:, 2])
         return clutch.clutch_torques(f_cl).at[:, 2].add(ankle)[0], f_se[0, 0], f_cl[0, 4]
 
@@ -136,7 +141,7 @@ def test_gradient_matches_central_differences_on_a_short_horizon():
         x0 = jnp.asarray(params.to_normalized(params.defaults()), jnp.float64)
 
         def c_mt(x):
-            m = sim.rollout(s64, params.to_physical(x), 50).metrics
+            m = sim.rollout(s64, Params.from_vector(params.to_physical(x)), 50).metrics
             return cost.cost_of_transport(m.work_ce, s64.cfg.mass, m.distance)
 
         g = jax.jit(jax.grad(c_mt))(x0)

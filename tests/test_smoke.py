@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from walkopt import params, search
+from walkopt import search
+from walkopt.model import params
 
 ROOT = Path(__file__).resolve().parents[1]
 

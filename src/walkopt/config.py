@@ -1,6 +1,6 @@
 """Run configuration: YAML -> validated, frozen `Config` (pydantic v2); no jax import here.
 
-Every key is optional and has the default shown in `configs/default.yaml`. `load_config` raises
+Every key is optional and has the default listed in `docs/configuration.md`. `load_config` raises
 `ConfigError` with one line naming the file and the problem (unknown key by dotted path, wrong type,
 out of bounds), so the command line can report bad input without a traceback.
 """
@@ -23,6 +23,8 @@ from pydantic import (
     field_validator,
     model_validator,
 )
+
+from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS
 
 _FLOAT_TEXT = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)[eE][+-]?\d+$")
 
@@ -55,14 +57,14 @@ class _Section(BaseModel):
 class Subject(_Section):
     """The simulated person (the paper's subject: 1.87 m, 81.9 kg)."""
 
-    height_m: Number = Field(1.87, ge=1.0, le=2.5)
-    mass_kg: Number = Field(81.9, ge=20.0, le=200.0)
+    height_m: Number = Field(DEFAULT_HEIGHT, ge=1.0, le=2.5)
+    mass_kg: Number = Field(DEFAULT_MASS, ge=20.0, le=200.0)
 
 
 class Simulation(_Section):
     """Rollout settings."""
 
-    timestep_s: Number = Field(0.0005, gt=0.0, le=0.005)
+    timestep_s: Number = Field(DEFAULT_DT, gt=0.0, le=0.005)
     gait_cycles: int = Field(10, ge=1, le=100)
     time_limit_s: Number = Field(20.0, gt=0.0, le=600.0)
     hip_switch_event: Literal["max_knee_extension", "heel_strike"] = "max_knee_extension"

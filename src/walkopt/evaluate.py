@@ -10,19 +10,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from walkopt import cli, io
 from walkopt import config as config_mod
-from walkopt import params
+
+PROG = "walkopt.evaluate"
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog="python -m walkopt.evaluate", description=__doc__.split("\n")[0]
-    )
+    ap = cli.Parser(prog=f"python -m {PROG}", description=__doc__.split("\n")[0])
     ap.add_argument(
         "--config", type=Path, help="YAML config (subject, simulation); default: built-in"
     )
@@ -34,36 +35,38 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _fail(msg: str) -> int:
-    print(f"walkopt.evaluate: error: {msg}", file=sys.stderr)
-    return 2
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit code."""
-    args = _parser().parse_args(argv)
+    from walkopt.model import params  # imports jax; its errors are known before any rollout
+
     try:
+        args = _parser().parse_args(argv)
         cfg = config_mod.load_config(args.config) if args.config else config_mod.parse_config({})
         physical = params.load_json(args.params) if args.params else params.defaults()
-    except (config_mod.ConfigError, params.ParamsError) as e:
-        return _fail(str(e))
+    except (cli.UsageError, config_mod.ConfigError, params.ParamsError) as e:
+        return cli.fail(PROG, str(e))
     if args.trace is not None and not args.trace.parent.is_dir():
-        return _fail(f"cannot write trace: folder {args.trace.parent} does not exist")
+        return cli.fail(PROG, f"cannot write trace: folder {args.trace.parent} does not exist")
+    if args.trace is not None and not os.access(args.trace.parent, os.W_OK):
+        return cli.fail(PROG, f"cannot write trace: folder {args.trace.parent} is not writable")
 
-    from walkopt import problem  # imports jax: after the input is known to be good
+    from walkopt.opt import walking
 
-    obj = problem.walking_objective(cfg)
+    obj = walking.walking_objective(cfg)
     x = np.asarray(params.to_normalized(physical), np.float32)
     m = obj.describe(x)
-    if args.trace is not None:
-        np.savez_compressed(args.trace, **obj.trace(x))
     if args.json:
         print(json.dumps(m))
     else:
         width = max(map(len, m))
         for k, v in m.items():
             print(f"{k:<{width}}  {v:.4g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
-        if args.trace is not None:
+    if args.trace is not None:
+        try:
+            io.write_npz(args.trace, obj.trace(x))
+        except OSError as e:
+            return cli.fail(PROG, f"cannot write trace {args.trace}: {e.strerror}")
+        if not args.json:
             print(f"trace written to {args.trace}")
     return 0
 

@@ -46,13 +46,16 @@ import math
 import jax.numpy as jnp
 from flax import struct
 
-EVENTS = ("TO", "K48", "MAXEXT", "HS", "FF", "MAXFLEX")
+from walkopt.model.muscle import S_MIN
+from walkopt.model.params import Params
+from walkopt.model.vocab import EVENTS
+
 HS_LOAD = 0.01  # BW, heel-strike threshold on leg load
 OFF_LOAD = 0.001  # BW, toe-off / point-loaded threshold
 MIN_STANCE_S = 0.1  # s, a stance shorter than this does not end (contact chatter at landing)
 TO_UNLOADED_S = 0.01  # s, the leg must stay unloaded this long for a toe off
 KNEE_48 = math.radians(48.0)
-S_MIN, S_MAX = 0.01, 1.0
+S_MAX = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -173,19 +176,18 @@ def hip_stimulation(
     hip_state: jnp.ndarray,
     hat: jnp.ndarray,
     thigh: jnp.ndarray,
-    p: jnp.ndarray,
+    p: Params,
     cc: ControlConstants,
 ) -> tuple[jnp.ndarray, jnp.ndarray]:
     """Paper eq. 4-5 -> (S_HFL, S_HEX) per leg.
 
     hat = delayed (pitch, pitch rate) of the HAT, forward lean +; thigh = delayed (angle, rate) [2, 2]
-    of each thigh w.r.t. the vertical, forward +; p = (kp_h, kd_h, theta_h_ref, kp_t, kd_t,
-    theta_t_ref). u = k_p (theta - theta_ref) + k_d theta_dot: u > 0 (leaning/swung too far forward)
+    of each thigh w.r.t. the vertical, forward +; the gains and references are p's kp_h, kd_h,
+    theta_h_ref (HAT) and kp_t, kd_t, theta_t_ref (thigh). u = k_p (theta - theta_ref) + k_d theta_dot: u > 0 (leaning/swung too far forward)
     stimulates the extensor, u < 0 the flexor.
     """
-    kp_h, kd_h, th_ref, kp_t, kd_t, tt_ref = p
-    u_hat = kp_h * (hat[0] - th_ref) + kd_h * hat[1]
-    u_thigh = kp_t * (thigh[..., 0] - tt_ref) + kd_t * thigh[..., 1]
+    u_hat = p.kp_h * (hat[0] - p.theta_h_ref) + p.kd_h * hat[1]
+    u_thigh = p.kp_t * (thigh[..., 0] - p.theta_t_ref) + p.kd_t * thigh[..., 1]
     u = jnp.where(hip_state == 2, u_hat, u_thigh)
     return jnp.clip(cc.s0 - u, S_MIN, S_MAX), jnp.clip(cc.s0 + u, S_MIN, S_MAX)
 

@@ -15,11 +15,12 @@ from flax import struct
 from jax import Array
 from jax.typing import ArrayLike
 
-CLUTCHES = ("KHA", "KHP", "KEX", "KFL", "AKP", "ADF")
+from walkopt.model.params import Params
+from walkopt.model.vocab import CLUTCHES
 
 # Rows [hip, knee, ankle]: dlength/dq. Biarticular moment arms from Geyer & Herr 2010 (hamstrings
 # hip 0.08 m / knee 0.05 m; gastrocnemius knee 0.05 m) and Geyer's later 3D model (rectus femoris
-# hip 0.08 m / knee 0.06 m), as tabulated in DESIGN.md. A positive arm means that increasing that
+# hip 0.08 m / knee 0.06 m), see docs/model.md. A positive arm means that increasing that
 # angle (flexion, dorsiflexion) lengthens the unit, so its tension opposes that motion.
 ARMS = np.array(
     [
@@ -53,6 +54,15 @@ def clutch_lengths(q_leg: ArrayLike) -> Array:
     node).
     """
     return jnp.matmul(q_leg, ARMS.T)
+
+
+def unit_lengths(q_leg: ArrayLike, l_ce_sol: ArrayLike) -> Array:
+    """Clutch unit lengths (..., 6): `clutch_lengths`, the AKP unit plus the soleus fibre length.
+
+    The ankle-knee posterior unit ends at the Achilles node, which moves with the soleus fibre end
+    (paper II.A.1, Fig. 1), so its length is its knee term + l_CE,SOL (m).
+    """
+    return clutch_lengths(q_leg).at[..., CLUTCHES.index("AKP")].add(l_ce_sol)
 
 
 def init_state(lengths: ArrayLike, engaged: ArrayLike) -> ClutchState:
@@ -104,3 +114,8 @@ def clutch_torques(force: ArrayLike) -> Array:
 def spring_energy(state: ClutchState, length: ArrayLike, k: ArrayLike) -> Array:
     """Elastic energy 0.5 k max(length - rest, 0)^2 of engaged springs (J)."""
     return 0.5 * k * _stretch(state, length) ** 2
+
+
+def spring_constants(p: Params) -> Array:
+    """Clutch spring constants [6] in `CLUTCHES` order (N/m or N·m/rad) from the parameters."""
+    return jnp.stack([p.k_kha, p.k_khp, p.k_kex, p.k_kfl, p.k_akp, p.k_adf])

@@ -7,7 +7,7 @@ Two gradients:
   n antithetic pairs: g_x = sum_i (f(x + s e_i) - f(x - s e_i)) e_i / (2 n s), and g_z = g_x x (1 - x)
   (Nesterov & Spokoiny 2017). It needs only `objective.evaluate`, one population batch per step.
   A rollout's cost jumps wherever a gait event moves by a time step, so `jax.grad` of a 10-cycle
-  rollout is a sum of huge, sign-random local slopes (README, gradient agreement by horizon); the
+  rollout is a sum of huge, sign-random local slopes (docs/results.md, gradient agreement by horizon); the
   smoothed gradient sees the trend across those jumps, and perturbations that fall pull the step
   towards robust parameters.
 
@@ -31,10 +31,11 @@ import optax
 from flax import struct
 
 from walkopt.config import Refine
-from walkopt.objective import Objective, sanitize, state_from_numpy, state_to_numpy
+from walkopt.opt.checkpoint import state_from_numpy, state_to_numpy
+from walkopt.opt.objective import Objective, sanitize
 
 GRAD_TOL = 1.0e-4
-"""Stop when the gradient norm (in z) is below this: the float32 floor for L-BFGS (DESIGN.md §5)."""
+"""Stop when the gradient norm (in z) is below this: the float32 floor for L-BFGS."""
 
 EDGE = 1.0e-4
 """Start points are clipped to [EDGE, 1 - EDGE] so that z = logit(x) stays finite."""

@@ -17,7 +17,7 @@ import dataclasses
 import jax.numpy as jnp
 from flax import struct
 
-from walkopt.analysis import GRAVITY as G
+from walkopt.model.vocab import GRAVITY as G
 
 
 @dataclasses.dataclass(frozen=True)

@@ -17,8 +17,8 @@ import dataclasses
 
 import jax.numpy as jnp
 
-from walkopt.contact import G
-from walkopt.sim import Metrics
+from walkopt.model.state import Metrics
+from walkopt.model.vocab import GRAVITY as G
 
 MIN_PROGRESS = 0.1  # m + steps, floor of D + N so a walker that falls at once has a finite cost
 

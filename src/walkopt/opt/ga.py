@@ -23,15 +23,9 @@ from evosax.algorithms.base import EvolutionaryAlgorithm
 from flax import struct
 
 from walkopt.config import GA
-from walkopt.objective import (
-    Objective,
-    constrain_population,
-    place_replicated,
-    replicate,
-    sanitize,
-    state_from_numpy,
-    state_to_numpy,
-)
+from walkopt.opt.checkpoint import state_from_numpy, state_to_numpy
+from walkopt.opt.objective import Objective, sanitize
+from walkopt.opt.sharding import constrain_population, place_replicated, replicate
 
 Evaluate = Callable[[jax.Array], dict[str, jax.Array]]
 

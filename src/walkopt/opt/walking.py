@@ -10,33 +10,31 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import TYPE_CHECKING
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from walkopt import analysis, params, sim
-from walkopt import cost as cost_mod
-from walkopt.objective import Objective, population_sharding
-
-if TYPE_CHECKING:
-    from walkopt.config import Config
+from walkopt import io
+from walkopt.analysis import gait
+from walkopt.config import Config
+from walkopt.model import cost as cost_mod
+from walkopt.model import params, sim, start, trace
+from walkopt.model.params import Params
+from walkopt.model.state import SimConfig, Simulator, State
+from walkopt.model.trace import TraceError
+from walkopt.opt.objective import Objective
+from walkopt.opt.sharding import population_sharding
 
 TRACE_EXTRA_CYCLES = 3  # cycles simulated past the cost horizon in traces (steady-state averages)
 CPU_BATCH_PER_DEVICE = 256  # largest batch per host device run at once (see BatchRunner.run)
 START = {"literature": params.literature, "default": params.defaults}  # named ga.start sets
 TRACE_EVERY = 4  # trace sample every this many steps (2 ms at the default time step)
-METRIC_KEYS = (
-    "cost", "walked", "fell", "distance_m", "steps", "gait_cycles", "fall_time_s", "sim_time_s",
-    "mean_speed_m_s", "positive_work_J", "cost_of_transport", "ankle_pd_work_J",
-    "joint_limit_work_J",
-)  # fmt: skip
 
 
-def sim_config(cfg: Config) -> sim.SimConfig:
+def sim_config(cfg: Config) -> SimConfig:
     """The simulator settings of a validated config."""
-    return sim.SimConfig(
+    return SimConfig(
         height=float(cfg.subject.height_m),
         mass=float(cfg.subject.mass_kg),
         dt=float(cfg.simulation.timestep_s),
@@ -62,7 +60,7 @@ def start_point(cfg: Config) -> np.ndarray:
 
 
 def metrics(
-    s: sim.Simulator, st: sim.State, band: cost_mod.SpeedBand | None = None
+    s: Simulator, st: State, band: cost_mod.SpeedBand | None = None
 ) -> dict[str, jnp.ndarray]:
     """Named metrics of a (batch of) final state(s); the cost with the speed band, if any."""
     m = st.metrics
@@ -88,14 +86,16 @@ def metrics(
 class BatchRunner:
     """Jitted population rollouts with early termination by compaction."""
 
-    s: sim.Simulator
+    s: Simulator
     chunk_steps: int
     band: cost_mod.SpeedBand | None = None
 
     def __post_init__(self) -> None:
         s, n, band = self.s, self.chunk_steps, self.band
-        object.__setattr__(self, "_init", jax.jit(jax.vmap(lambda p, v: sim.init(s, p, v))))
-        object.__setattr__(self, "_advance", jax.jit(jax.vmap(lambda st, p: sim.run(s, st, p, n))))
+        init = jax.vmap(lambda p, v: start.init(s, Params.from_vector(p), v))
+        advance = jax.vmap(lambda st, p: sim.run(s, st, Params.from_vector(p), n))
+        object.__setattr__(self, "_init", jax.jit(init))
+        object.__setattr__(self, "_advance", jax.jit(advance))
         object.__setattr__(self, "_metrics", jax.jit(lambda st: metrics(s, st, band)))
         object.__setattr__(self, "_gather", jax.jit(_gather))
         object.__setattr__(self, "_scatter", jax.jit(_scatter))
@@ -107,7 +107,7 @@ class BatchRunner:
 
     def run(
         self, p: np.ndarray, compact: bool = True, speed: np.ndarray | None = None
-    ) -> tuple[sim.State, dict[str, np.ndarray]]:
+    ) -> tuple[State, dict[str, np.ndarray]]:
         """Roll out physical parameters p [P, 19] (start velocities scaled by speed [P], default 1)
         to the time limit; returns states and metrics.
 
@@ -163,12 +163,12 @@ def worst_case(runner: BatchRunner, p: np.ndarray, factors: np.ndarray) -> dict[
     return {key: v[worst] for key, v in m.items()}
 
 
-def _gather(tree: sim.State, idx: jax.Array) -> sim.State:
+def _gather(tree: State, idx: jax.Array) -> State:
     """The walkers idx of a batched state."""
     return jax.tree.map(lambda x: x[idx], tree)
 
 
-def _scatter(tree: sim.State, sub: sim.State, idx: jax.Array) -> sim.State:
+def _scatter(tree: State, sub: State, idx: jax.Array) -> State:
     """Write the walkers of `sub` back into `tree` at idx; out-of-range entries (padding) are dropped.
 
     idx has the bucket's size, so only (population, bucket) shapes ever compile.
@@ -182,7 +182,7 @@ def _shard(x: jax.Array) -> jax.Array:
     return x if sharding is None else jax.device_put(x, sharding)
 
 
-def _shard_tree(tree: sim.State) -> sim.State:
+def _shard_tree(tree: State) -> State:
     """Place every leaf of a batched state split over the devices."""
     return jax.tree.map(_shard, tree)
 
@@ -202,7 +202,8 @@ def walking_objective(cfg: Config) -> Objective:
     @jax.jit
     def smooth_cost(x: jax.Array) -> jax.Array:
         p = params.to_physical(jnp.clip(x, 0.0, 1.0))
-        return cost_mod.cost(sim.rollout(s, p, remat=True).metrics, s.cfg.mass, band)
+        st = sim.rollout(s, Params.from_vector(p), remat=True)
+        return cost_mod.cost(st.metrics, s.cfg.mass, band)
 
     # traces for analysis run a few cycles past the cost's horizon (steady-state averaging)
     long = sim.build(
@@ -213,15 +214,15 @@ def walking_objective(cfg: Config) -> Objective:
     )  # fmt: skip
 
     every = TRACE_EVERY
-    record = jax.jit(lambda p: sim.record(long, p, every=every))
+    record = jax.jit(lambda p: sim.record(long, Params.from_vector(p), every=every))
     last: dict[bytes, dict[str, np.ndarray]] = {}  # the latest trace: describe and trace share it
 
-    def trace(x: np.ndarray) -> dict[str, np.ndarray]:
+    def record_trace(x: np.ndarray) -> dict[str, np.ndarray]:
         """The nominal-start rollout, run past the cost horizon, as trace arrays."""
         x = np.clip(np.asarray(x, np.float32), 0.0, 1.0)
         if x.tobytes() not in last:
             st, out = record(jnp.asarray(params.to_physical(x), jnp.float32))
-            tr = sim.trace_arrays(long, out, every)
+            tr = trace.arrays(long.cfg, out, every)
             tr["fell"] = np.asarray(st.metrics.fallen)
             tr["gait_cycles"] = np.asarray(st.metrics.cycles)
             last.clear()
@@ -230,14 +231,14 @@ def walking_objective(cfg: Config) -> Objective:
 
     def describe(x: np.ndarray) -> dict:
         m = worst_case(runner, params.to_physical(np.clip(x, 0.0, 1.0))[None], factors)
-        out = {k: _scalar(v[0]) for k, v in m.items()}
+        out = {k: io.jsonable(v[0]) for k, v in m.items()}
         out["mechanical_cost_of_transport"] = out["cost_of_transport"] if out["walked"] else None
-        tr = trace(x)
+        tr = record_trace(x)
         out["trace_fell"], out["trace_gait_cycles"] = bool(tr["fell"]), int(tr["gait_cycles"])
         try:  # speed, stride time, step length over the steady cycles, if there are enough
-            gm = analysis.gait_metrics(tr, out, skip=2, n=s.cfg.gait_cycles)
-            out.update({k: _scalar(v) if isinstance(v, float) else v for k, v in gm.items()})
-        except analysis.TraceError as e:
+            gm = gait.gait_metrics(tr, out, skip=2, n=s.cfg.gait_cycles)
+            out.update(io.jsonable(gm))
+        except TraceError as e:
             out["gait_metrics"] = f"not available: {e}"
         return out
 
@@ -248,13 +249,5 @@ def walking_objective(cfg: Config) -> Objective:
         evaluate=evaluate,
         smooth_cost=smooth_cost,
         describe=describe,
-        trace=trace,
+        trace=record_trace,
     )
-
-
-def _scalar(v: np.ndarray) -> float | int | bool | None:
-    """A JSON-friendly scalar (NaN -> None)."""
-    v = np.asarray(v).item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v

@@ -1,4 +1,4 @@
-"""Hill-type muscle-tendon units: CE curves, activation, CE velocity and MTU geometry.
+"""Hill-type muscle-tendon units: CE curves, activation, CE velocity, MTU geometry, Achilles node.
 
 Paper eq. 1-2 (Endo & Herr): ``F_CE = A F_max f_l(l_CE, l_opt) f_v(v_CE)`` and
 ``tau dA/dt = S - A``. Curves and constants follow Geyer & Herr 2010 (IEEE TNSRE 18:263), rows of
@@ -16,11 +16,15 @@ legs and batches. Velocities are + when lengthening.
 """
 
 import math
+from typing import NamedTuple
 
 import jax.numpy as jnp
 from flax import struct
 from jax import Array
 from jax.typing import ArrayLike
+
+from walkopt.model import clutch
+from walkopt.model.params import Params
 
 TAU_ACT = 0.01  # s, activation time constant tau (eq. 2)
 W = 0.56  # CE force-length width, in l_opt
@@ -234,3 +238,65 @@ def soleus_mtu_length(theta_a: ArrayLike, l_ref: ArrayLike) -> Array:
 def soleus_torque(force: ArrayLike, theta_a: ArrayLike) -> Array:
     """Ankle torque -F r(theta_a) (N·m, plantarflexing) of a tension F on the soleus lever."""
     return -force * soleus_arm(theta_a)
+
+
+# The three MTUs of a leg, in `vocab.MUSCLES` order [SOL, HFL, HEX].
+
+
+class MTUConstants(NamedTuple):
+    """Per-muscle [SOL, HFL, HEX] constants, from the parameters where they are optimized."""
+
+    f_max: Array  # N
+    l_opt: Array  # m
+    v_max: Array  # l_opt/s
+    l_slack: Array  # m
+    k_se: Array  # N/m, series spring
+
+
+def mtu_constants(p: Params) -> MTUConstants:
+    """F_max, l_opt, v_max, l_slack and tendon k of [SOL, HFL, HEX] (SOL's from p, paper II.C)."""
+    return MTUConstants(
+        f_max=jnp.stack([p.f_max_ap, jnp.asarray(HFL.f_max), jnp.asarray(HEX.f_max)]),
+        l_opt=jnp.stack([p.l_opt_ap, jnp.asarray(HFL.l_opt), jnp.asarray(HEX.l_opt)]),
+        v_max=jnp.array([SOL.v_max, HFL.v_max, HEX.v_max]),
+        l_slack=jnp.array([SOL.l_slack, HFL.l_slack, HEX.l_slack]),
+        k_se=jnp.stack([p.k_achilles, p.k_hfl_se, p.k_hex_se]),
+    )
+
+
+def mtu_lengths(q: ArrayLike, l_opt: ArrayLike) -> Array:
+    """MTU lengths [..., 3] of SOL, HFL, HEX from leg joint angles [..., 3] (m)."""
+    l_ref = l_opt + jnp.array([SOL.l_slack, HFL.l_slack, HEX.l_slack])
+    hip = q[..., 0]
+    return jnp.stack(
+        [
+            soleus_mtu_length(q[..., 2], l_ref[0]),
+            mtu_length_const_arm(hip, HFL.theta_ref, HFL.arm, l_ref[1], HFL.sign),
+            mtu_length_const_arm(hip, HEX.theta_ref, HEX.arm, l_ref[2], HEX.sign),
+        ],
+        axis=-1,
+    )
+
+
+def mtu_torques(f_se: ArrayLike, q: ArrayLike) -> Array:
+    """Joint torques [2, 3] (hip, knee, ankle; N·m) of the series-spring tensions f_se [2, 3]."""
+    hip = mtu_torque_const_arm(f_se[:, 1], HFL.arm, HFL.sign) + mtu_torque_const_arm(
+        f_se[:, 2], HEX.arm, HEX.sign
+    )
+    return jnp.stack([hip, jnp.zeros_like(hip), soleus_torque(f_se[:, 0], q[:, 2])], axis=-1)
+
+
+def tendon_forces(
+    l_ce: ArrayLike, q: ArrayLike, cl: clutch.ClutchState, p: Params
+) -> tuple[Array, Array, Array]:
+    """Series-spring tensions [2, 3], fibre forces [2, 3] and clutch forces [2, 6] (N).
+
+    The soleus and the ankle-knee posterior clutch meet the Achilles spring at one massless node
+    (paper II.A.1, Fig. 1): F_achilles = F_SOL,fibre + F_AKP, with the AKP unit length = its knee
+    term + l_CE,SOL (the node moves with the soleus fibre end).
+    """
+    c = mtu_constants(p)
+    f_tendon = f_se(mtu_lengths(q, c.l_opt) - l_ce - c.l_slack, c.k_se)
+    f_cl = clutch.clutch_force(cl, clutch.unit_lengths(q, l_ce[:, 0]), clutch.spring_constants(p))
+    f_fibre = f_tendon.at[:, 0].add(-f_cl[:, 4])
+    return f_tendon, f_fibre, f_cl

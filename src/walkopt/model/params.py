@@ -16,7 +16,7 @@ Two parameter sets:
   missing names take. It is the walker of the robust search (`configs/robust.yaml`,
   `examples/robust_run`) rounded to three significant figures, with k_akp at its literature value
   (the walker's 1.05e5 changes nothing). It walks the 10 gait cycles from 15 of 21 start speeds in
-  [0.95, 1.05] and takes at least 6 steps from every one (README, "The default parameter set").
+  [0.95, 1.05] and takes at least 6 steps from every one (docs/results.md).
 """
 
 from __future__ import annotations
@@ -28,6 +28,10 @@ from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
+from flax import struct
+from jax import Array
+
+from walkopt import io
 
 
 @dataclasses.dataclass(frozen=True)
@@ -210,6 +214,41 @@ _A = np.where(_LOG, np.log(np.where(_LOG, _LO, 1.0)), _LO)
 _B = np.where(_LOG, np.log(np.where(_LOG, _HI, 1.0)), _HI)
 
 
+@struct.dataclass
+class Params:
+    """The physical parameters as named fields (units and sources in `PARAMETERS`).
+
+    The stages read parameters by field; `from_vector` maps the optimizers' flat vector (in
+    `NAMES` order) onto the fields, so the order lives in one place.
+    """
+
+    k_hfl_se: Array
+    k_hex_se: Array
+    k_achilles: Array
+    k_adf: Array
+    k_akp: Array
+    k_kha: Array
+    k_khp: Array
+    k_kfl: Array
+    k_kex: Array
+    f_max_ap: Array
+    l_opt_ap: Array
+    g_ap: Array
+    theta_ref_a: Array
+    kp_h: Array
+    kd_h: Array
+    theta_h_ref: Array
+    kp_t: Array
+    kd_t: Array
+    theta_t_ref: Array
+
+    @classmethod
+    def from_vector(cls, p: Array) -> Params:
+        """Physical vector [..., 19] in `NAMES` order -> named fields."""
+        p = jnp.asarray(p)
+        return cls(**{name: p[..., i] for i, name in enumerate(NAMES)})
+
+
 class ParamsError(ValueError):
     """A parameter file or vector that cannot be used (missing name, out of bounds, unreadable)."""
 
@@ -237,13 +276,8 @@ def literature() -> np.ndarray:
     return np.array([p.literature for p in PARAMETERS])
 
 
-def as_dict(physical: np.ndarray) -> dict[str, float]:
-    """Physical vector -> {name: value}."""
-    return {n: float(v) for n, v in zip(NAMES, np.asarray(physical), strict=True)}
-
-
 def save_json(path: str | Path, physical: np.ndarray) -> None:
-    """Write a parameter file: names, units, values (physical) and the normalized vector."""
+    """Write a parameter file atomically: names, units, values (physical), the normalized vector."""
     physical = np.asarray(physical, dtype=float)
     doc = {
         "parameters": [
@@ -252,9 +286,7 @@ def save_json(path: str | Path, physical: np.ndarray) -> None:
         ],
         "normalized": [float(v) for v in np.asarray(to_normalized(physical))],
     }
-    tmp = Path(f"{path}.tmp")
-    tmp.write_text(json.dumps(doc, indent=2))
-    tmp.replace(path)
+    io.write_json(Path(path), doc)
 
 
 def load_json(path: str | Path) -> np.ndarray:

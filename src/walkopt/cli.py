@@ -1,0 +1,30 @@
+"""What every command shares: one-line errors with exit status 2, and argument parsing that says so.
+
+Bad input never gets a traceback: each entry point catches its known errors and reports them here
+as ``PROG: error: MESSAGE`` on one line of stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """Bad command-line arguments; the message is one line."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser that raises `UsageError` instead of printing the usage and exiting."""
+
+    def error(self, message: str) -> None:
+        raise UsageError(message)
+
+
+def fail(prog: str, message: str) -> int:
+    """Print `PROG: error: MESSAGE` (its first line, whitespace folded) on stderr; return 2."""
+    lines = str(message).strip().splitlines()
+    print(f"{prog}: error: {' '.join(lines[0].split()) if lines else 'error'}", file=sys.stderr)
+    return EXIT_USAGE

@@ -1,0 +1,333 @@
+"""The walking simulation: `step` is a list of stages over one frozen pytree, `run` a `lax.scan`.
+
+    step = sense -> ground -> gait -> actuate -> integrate -> account
+
+Each stage is `f(sim, x) -> x` on a `Step`: the state at the start of the step (`s0`), the state
+being advanced (`s`), the parameters and the signals the stages hand on (kinematics, ground
+forces, events, actuation). Physics runs in MuJoCo MJX (`mjx.forward` for mass matrix, bias forces
+and accelerations); all actuation and the ground are applied generalized forces (`qfrc_applied`).
+The contact and soft-limit dampers are stiff, so their velocity terms are integrated implicitly:
+the step solves (M + dt D) qacc = qfrc_smooth, with D = sum J^T c J the damping of the ground
+points and limits, then advances qvel += dt qacc, qpos += dt qvel (MuJoCo's semi-implicit Euler;
+with D = 0 it is exactly `mjx.step`). Muscle fibre lengths use a linearly implicit Euler step for
+the same reason.
+
+A rollout is one `lax.scan` of fixed length. A walker that falls (hip too low, HAT pitch out of
+range, a non-finite number) freezes: its state stops changing, so `vmap` over a population stays
+uniform and nothing raises inside jit.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from walkopt.model import body, clutch, contact, control, kinematics, muscle, start
+from walkopt.model.body import mjx
+from walkopt.model.params import Params
+from walkopt.model.state import SimConfig, Simulator, State
+
+FALL_HIP_FRACTION = 0.6  # fall: hip below this fraction of the standing hip height
+FALL_PITCH = 1.0  # rad, fall: |HAT pitch| beyond ~57 deg
+
+
+def build(cfg: SimConfig | None = None) -> Simulator:
+    """Build the body for the subject and time step of `cfg` (default: `SimConfig()`)."""
+    cfg = SimConfig() if cfg is None else cfg
+    mj = body.mj_model(height=cfg.height, mass=cfg.mass, timestep=cfg.dt)
+    geo = kinematics.geometry(mj)
+    q0, qd0 = start.initial_qpos_qvel(geo)
+    return Simulator(
+        cfg=cfg,
+        mj=mj,
+        mx=mjx.put_model(mj),
+        geo=geo,
+        gp=contact.ground_params(cfg.mass),
+        lim=contact.JointLimits(),
+        cc=control.ControlConstants(hip_switch_on_hs=cfg.hip_switch_on_hs),
+        q0=q0,
+        qd0=qd0,
+    )
+
+
+class Sense(NamedTuple):
+    """Kinematic signals of one step."""
+
+    q: jnp.ndarray  # [2, 3] leg joint angles
+    qd: jnp.ndarray  # [2, 3]
+    pts: jnp.ndarray  # [4, 2] contact point positions
+    vel: jnp.ndarray  # [4, 2] contact point velocities
+    jac: jnp.ndarray  # [4, 2, 9] contact point Jacobians
+    hip: jnp.ndarray  # [6] HAT pitch and rate, thigh angles and rates (`start.hip_signals`)
+
+
+class Actuation(NamedTuple):
+    """Joint torques of all units and the muscle quantities needed to integrate them."""
+
+    torque: jnp.ndarray  # [2, 3] total on hip, knee, ankle (N*m)
+    unit_force: jnp.ndarray  # [2, 9] in UNITS order
+    ankle_pd: jnp.ndarray  # [2]
+    limit: jnp.ndarray  # [2, 3]
+    damping: jnp.ndarray  # [2, 3] -dtorque/dqd of the limits and the swing ankle PD
+    l_ce: jnp.ndarray  # [2, 3] next fibre lengths
+    v_ce: jnp.ndarray  # [2, 3] fibre velocity over the step
+    f_ce: jnp.ndarray  # [2, 3]
+    stim: jnp.ndarray  # [2, 3]
+    node_residual: jnp.ndarray  # [2] Achilles - (soleus fibre + AKP) force balance (N)
+
+
+@struct.dataclass
+class Step:
+    """One step in the making: the stages fill in their signals and advance `s`."""
+
+    s0: State  # the state at the start of the step
+    s: State  # the state being advanced
+    p: Params
+    k: Sense | None = None
+    grf: jnp.ndarray | None = None  # [4, 2] ground forces (F_x, F_y) at the contact points
+    ground_damping: jnp.ndarray | None = None  # [4, 2] their damping -dF/dv
+    events: jnp.ndarray | None = None  # [2, 6] bool, `vocab.EVENTS` order
+    engage: jnp.ndarray | None = None  # [2, 6] bool, clutches engaging this step
+    a: Actuation | None = None
+
+
+class Out(NamedTuple):
+    """Per-step signals (a trace sample)."""
+
+    qpos: jnp.ndarray
+    qvel: jnp.ndarray
+    joint_torque: jnp.ndarray
+    unit_force: jnp.ndarray
+    unit_engaged: jnp.ndarray
+    activation: jnp.ndarray
+    ce_power: jnp.ndarray
+    fsm: jnp.ndarray
+    events: jnp.ndarray
+    grf: jnp.ndarray
+    com_x: jnp.ndarray
+    node_residual: jnp.ndarray
+
+
+# ---------------------------------------------------------------------------------------------
+# Stages
+
+
+def sense(sim: Simulator, x: Step) -> Step:
+    """Joint angles, contact-point kinematics and the controllers' body-frame signals."""
+    qpos, qvel = x.s.data.qpos, x.s.data.qvel
+    fk = functools.partial(kinematics.site_positions, sim.geo)
+    jac = jax.jacfwd(fk)(qpos)
+    q, qd = qpos[3:].reshape(2, 3), qvel[3:].reshape(2, 3)
+    k = Sense(q, qd, fk(qpos), jac @ qvel, jac, start.hip_signals(qpos, qvel))
+    return x.replace(k=k)
+
+
+def ground(sim: Simulator, x: Step) -> Step:
+    """Ground reaction forces [4, 2] (F_x, F_y) and their damping [4, 2] at the contact points."""
+    fx, fy, g = contact.ground_forces(x.s.ground, x.k.pts, x.k.vel, sim.gp)
+    cx, cy = contact.contact_damping(g, x.k.pts, sim.gp)
+    cy = jnp.where(fy > 0.0, cy, 0.0)
+    return x.replace(
+        s=x.s.replace(ground=g),
+        grf=jnp.stack([fx, fy], -1),
+        ground_damping=jnp.stack([cx, cy], -1),
+    )
+
+
+def gait(sim: Simulator, x: Step) -> Step:
+    """Gait events, FSM transitions and which clutches engage."""
+    load, k = x.grf[:, 1].reshape(2, 2), x.k
+    ev = control.detect_events(x.s.gait, load, k.q[:, 1], k.qd[:, 1], sim.bw)
+    g, before = control.update_fsm(x.s.gait, ev, load, k.qd[:, 1], sim.cfg.dt, sim.cc, sim.bw)
+    return x.replace(s=x.s.replace(gait=g), events=ev, engage=control.clutch_engage(before, g.fsm))
+
+
+def actuate(sim: Simulator, x: Step) -> Step:
+    """Stimulation (eq. 3-5), activation (eq. 2), fibre dynamics (eq. 1) and all joint torques."""
+    dt, cc, s, k, p = sim.cfg.dt, sim.cc, x.s, x.k, x.p
+    c = muscle.mtu_constants(p)
+    fsm = s.gait.fsm
+    # delayed sensors
+    _, f_fibre0, _ = muscle.tendon_forces(s.l_ce, k.q, s.clutch, p)
+    delay_ap, f_sol_d = control.delay_push(s.delay_ap, f_fibre0[:, 0], s.i)
+    delay_hip, hip_d = control.delay_push(s.delay_hip, k.hip, s.i)
+    s_sol = control.soleus_stimulation(fsm[:, 0], f_sol_d, p.g_ap, cc)
+    s_hfl, s_hex = control.hip_stimulation(fsm[:, 2], hip_d[:2], hip_d[2:].reshape(2, 2), p, cc)
+    stim = jnp.stack([s_sol, s_hfl, s_hex], axis=-1)
+    act = muscle.activation_step(s.act, stim, dt)
+
+    # fibre velocity from the force balance, linearly implicit in l_ce
+    def velocity(l_ce: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+        _, f_fib, _ = muscle.tendon_forces(l_ce, k.q, s.clutch, p)
+        return muscle.fibre_velocity(l_ce, f_fib, act, c.f_max, c.l_opt, c.v_max)
+
+    (v, f_ce), (dv, _) = jax.jvp(velocity, (s.l_ce,), (jnp.ones_like(s.l_ce),))
+    l_ce = s.l_ce + dt * v / (1.0 - dt * jnp.minimum(dv, 0.0))
+    v_eff = (l_ce - s.l_ce) / dt
+
+    f_se, f_fibre, f_cl = muscle.tendon_forces(l_ce, k.q, s.clutch, p)
+    pd = control.ankle_pd(fsm[:, 0], k.q[:, 2], k.qd[:, 2], p.theta_ref_a, cc)
+    lim, lim_d = contact.limit_torques(k.q, k.qd, sim.lim)
+    torque = (
+        muscle.mtu_torques(f_se, k.q)
+        + clutch.clutch_torques(f_cl)
+        + lim
+        + jnp.zeros((2, 3)).at[:, 2].set(pd)
+    )
+    # CE force actually produced at the new length and velocity: the node balance check
+    f_ce_model = act * c.f_max * muscle.f_l(l_ce, c.l_opt) * muscle.f_v(v_eff, c.l_opt, c.v_max)
+    f_fib_model = (
+        f_ce_model + muscle.f_pe(l_ce, c.l_opt, c.f_max) - muscle.f_be(l_ce, c.l_opt, c.f_max)
+    )
+    residual = f_se[:, 0] - (f_fib_model[:, 0] + f_cl[:, 4])
+    pd_damping = jnp.where(fsm[:, 0] == 3, cc.kd_ankle, 0.0)
+    a = Actuation(
+        torque=torque,
+        unit_force=_in_units_order(f_fibre, f_cl),
+        ankle_pd=pd,
+        limit=lim,
+        damping=lim_d.at[:, 2].add(pd_damping),
+        l_ce=l_ce,
+        v_ce=v_eff,
+        f_ce=f_ce,
+        stim=stim,
+        node_residual=residual,
+    )
+    return x.replace(s=s.replace(act=act, delay_ap=delay_ap, delay_hip=delay_hip), a=a)
+
+
+def integrate(sim: Simulator, x: Step) -> Step:
+    """Latch the clutches, advance the fibres, and step the body: MJX dynamics, semi-implicit Euler.
+
+    Solves (M + dt D) qacc = qfrc_smooth, D = J^T diag(c) J + diag(leg damping), with the ground
+    forces at the contact points (Jacobians J) and the joint torques applied as qfrc_applied.
+    """
+    dt, k, a, s = sim.cfg.dt, x.k, x.a, x.s
+    cl = clutch.clutch_update(s.clutch, clutch.unit_lengths(k.q, x.s0.l_ce[:, 0]), x.engage)
+    qfrc = jnp.einsum("pci,pc->i", k.jac, x.grf).at[3:].add(a.torque.reshape(-1))
+    d = mjx.forward(sim.mx, s.data.replace(qfrc_applied=qfrc))
+    big_d = jnp.einsum("pci,pc,pcj->ij", k.jac, x.ground_damping, k.jac)
+    big_d = big_d.at[3:, 3:].add(jnp.diag(a.damping.reshape(-1)))
+    qacc = jnp.linalg.solve(mjx.full_m(sim.mx, d) + dt * big_d, d.qfrc_smooth)
+    qvel = d.qvel + dt * qacc
+    d = d.replace(qacc=qacc, qvel=qvel, qpos=d.qpos + dt * qvel, time=d.time + dt)
+    return x.replace(s=s.replace(data=d, l_ce=a.l_ce, clutch=cl))
+
+
+def account(sim: Simulator, x: Step) -> Step:
+    """Metrics of the step; a fallen or finished walker keeps its previous state (freezes)."""
+    dt, s, new, a, k = sim.cfg.dt, x.s0, x.s, x.a, x.k
+    m = s.metrics
+    active = ~m.fallen & ~m.done
+    hs = x.events[:, 3]
+    step_r = hs[0] & (m.last_leg == 1)
+    step_l = hs[1] & (m.last_leg == 0)
+    steps = m.steps + step_r.astype(m.steps.dtype) + step_l.astype(m.steps.dtype)
+    cycles = m.cycles + step_r.astype(m.cycles.dtype)
+    last_leg = jnp.where(step_r, 0, jnp.where(step_l, 1, m.last_leg))
+    work_ce = m.work_ce + dt * jnp.sum(muscle.ce_power(a.f_ce, a.v_ce))
+    work_pd = m.work_ankle_pd + dt * jnp.sum(jnp.maximum(a.ankle_pd * k.qd[:, 2], 0.0))
+    work_lim = m.work_limits + dt * jnp.sum(jnp.abs(a.limit * k.qd))
+    t = new.data.time
+    xh = new.data.qpos[0]
+    done = cycles >= sim.cfg.gait_cycles
+    finite = jnp.all(jnp.isfinite(new.data.qpos)) & jnp.all(jnp.isfinite(new.data.qvel))
+    finite &= jnp.all(jnp.isfinite(new.l_ce))
+    low = new.data.qpos[1] + sim.hip_height < FALL_HIP_FRACTION * sim.hip_height
+    fell = ~finite | low | (jnp.abs(new.data.qpos[2]) > FALL_PITCH)
+    metrics = m.replace(
+        distance=jnp.where(finite, xh - m.x0, m.distance),
+        steps=steps,
+        cycles=cycles,
+        last_leg=last_leg,
+        work_ce=work_ce,
+        work_ankle_pd=work_pd,
+        work_limits=work_lim,
+        fallen=fell & ~done,
+        done=done,
+        fall_time=jnp.where(fell & ~done, t, jnp.inf),
+        finish_time=jnp.where(done, t, jnp.inf),
+    )
+    new = jax.tree.map(lambda o, n: jnp.where(active & ~fell, n, o), s, new)
+    frozen_metrics = jax.tree.map(lambda o, n: jnp.where(active, n, o), m, metrics)
+    return x.replace(s=new.replace(metrics=frozen_metrics, i=s.i + 1))
+
+
+STAGES = (sense, ground, gait, actuate, integrate, account)
+
+
+def step(sim: Simulator, s: State, p: Params) -> tuple[State, Out]:
+    """Advance one time step: the stages in order, then this step's trace sample."""
+    x = Step(s0=s, s=s, p=p)
+    for stage in STAGES:
+        x = stage(sim, x)
+    return x.s, output(x)
+
+
+def output(x: Step) -> Out:
+    """The trace sample of a finished step (state at its start, forces during it)."""
+    s, a = x.s0, x.a
+    return Out(
+        qpos=s.data.qpos,
+        qvel=s.data.qvel,
+        joint_torque=a.torque,
+        unit_force=a.unit_force,
+        unit_engaged=_in_units_order(a.stim > 0.05, s.clutch.engaged),
+        activation=s.act,
+        ce_power=muscle.ce_power(a.f_ce, a.v_ce),
+        fsm=s.gait.fsm,
+        events=x.events,
+        grf=x.grf.reshape(2, 2, 2).sum(1),
+        com_x=s.data.subtree_com[1, 0],
+        node_residual=a.node_residual,
+    )
+
+
+def _in_units_order(muscles: jnp.ndarray, clutches: jnp.ndarray) -> jnp.ndarray:
+    """Per-muscle [..., 3] (SOL, HFL, HEX) and per-clutch [..., 6] values -> [..., 9] in UNITS order."""
+    return jnp.concatenate(
+        [muscles[..., 1:3], clutches[..., :5], muscles[..., :1], clutches[..., 5:]], axis=-1
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Rollouts
+
+
+def run(sim: Simulator, s: State, p: Params, n_steps: int, remat: bool = False) -> State:
+    """Advance n_steps (a `lax.scan` without outputs); `remat` checkpoints each step for `jax.grad`."""
+
+    def body_fn(c: State, _: None) -> tuple[State, None]:
+        return step(sim, c, p)[0], None
+
+    fn = jax.checkpoint(body_fn) if remat else body_fn
+    return jax.lax.scan(fn, s, None, length=n_steps)[0]
+
+
+def rollout(sim: Simulator, p: Params, n_steps: int | None = None, remat: bool = False) -> State:
+    """A full rollout from the start state; returns the final state (its metrics)."""
+    return run(sim, start.init(sim, p), p, n_steps or sim.cfg.n_steps, remat)
+
+
+def record(
+    sim: Simulator,
+    p: Params,
+    n_steps: int | None = None,
+    every: int = 4,
+    speed_factor: jnp.ndarray | float = 1.0,
+) -> tuple[State, Out]:
+    """A rollout that also returns every `every`-th step's signals; events are OR-ed in between."""
+    n = n_steps or sim.cfg.n_steps
+
+    def inner(c: State, _: None) -> tuple[State, Out]:
+        return step(sim, c, p)
+
+    def outer(c: State, _: None) -> tuple[State, Out]:
+        c, o = jax.lax.scan(inner, c, None, length=every)
+        return c, jax.tree.map(lambda x: x[0], o)._replace(events=o.events.any(0))
+
+    return jax.lax.scan(outer, start.init(sim, p, speed_factor), None, length=n // every)

@@ -1,0 +1,95 @@
+"""The simulation's types: static config, the built model, the rollout state and its metrics.
+
+`SimConfig` and `Simulator` are static (hashable, closed over by jit); `State` and `Metrics` are
+frozen pytrees carried by the scan and changed with `.replace`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from flax import struct
+
+from walkopt.model import body, clutch, contact, control
+from walkopt.model.body import mjx
+from walkopt.model.kinematics import Geometry
+from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS, GRAVITY
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """Static simulation settings (hashable)."""
+
+    height: float = DEFAULT_HEIGHT  # m
+    mass: float = DEFAULT_MASS  # kg
+    dt: float = DEFAULT_DT  # s
+    gait_cycles: int = 10
+    time_limit: float = 20.0  # s
+    hip_switch_on_hs: bool = False
+
+    @property
+    def n_steps(self) -> int:
+        """Number of steps of a full rollout."""
+        return round(self.time_limit / self.dt)
+
+
+@dataclasses.dataclass(frozen=True)
+class Simulator:
+    """A built model: static config, MuJoCo models and derived constants."""
+
+    cfg: SimConfig
+    mj: mujoco.MjModel
+    mx: mjx.Model
+    geo: Geometry
+    gp: contact.GroundParams
+    lim: contact.JointLimits
+    cc: control.ControlConstants
+    q0: np.ndarray  # start qpos
+    qd0: np.ndarray  # start qvel
+
+    @property
+    def bw(self) -> float:
+        """Body weight (N)."""
+        return self.cfg.mass * GRAVITY
+
+    @property
+    def hip_height(self) -> float:
+        """Standing hip height (m)."""
+        return body.standing_hip_height(self.cfg.height)
+
+
+@struct.dataclass
+class Metrics:
+    """Per-walker bookkeeping; frozen once the walker falls or completes its gait cycles."""
+
+    x0: jnp.ndarray  # m, start position of the hip
+    distance: jnp.ndarray  # m
+    steps: jnp.ndarray  # heel strikes, alternating legs (a re-strike of the same foot is no step)
+    cycles: jnp.ndarray  # right-leg steps after the start
+    last_leg: jnp.ndarray  # leg of the last counted heel strike (0 = right, the start)
+    work_ce: jnp.ndarray  # J, positive CE work of the six muscles
+    work_ankle_pd: jnp.ndarray  # J, positive work of the swing ankle PD (not a muscle)
+    work_limits: jnp.ndarray  # J, absolute work of the soft joint limits (passive structure)
+    fallen: jnp.ndarray  # bool
+    done: jnp.ndarray  # bool, completed the gait cycles
+    fall_time: jnp.ndarray  # s (inf if not fallen)
+    finish_time: jnp.ndarray  # s (inf if not done)
+
+
+@struct.dataclass
+class State:
+    """Everything a rollout carries: the MJX data and the model's own state."""
+
+    data: mjx.Data
+    ground: contact.ContactState  # [4] points: heel_r, toe_r, heel_l, toe_l
+    gait: control.GaitState
+    clutch: clutch.ClutchState  # [2, 6]
+    l_ce: jnp.ndarray  # [2, 3] fibre lengths of SOL, HFL, HEX (m)
+    act: jnp.ndarray  # [2, 3] activations
+    delay_ap: control.Delay  # soleus fibre force, [n, 2]
+    delay_hip: control.Delay  # HAT pitch, rate, thigh angles and rates, [n, 6]
+    metrics: Metrics
+    i: jnp.ndarray  # step counter

@@ -1,0 +1,18 @@
+"""The model's vocabulary: names and orders of units, muscles, joints and events, g, defaults.
+
+Every array that carries one entry per unit, muscle, joint or event uses the order given here, so
+the physics, the trace format and the analysis agree on what index i means.
+"""
+
+GRAVITY = 9.81  # m/s^2, the one value of g: body, ground contact, cost and analysis
+
+DEFAULT_HEIGHT = 1.87  # m, Endo & Herr's subject
+DEFAULT_MASS = 81.9  # kg, Endo & Herr's subject
+DEFAULT_DT = 0.0005  # s, integration time step (see docs/model.md, integration)
+
+UNITS = ("HFL", "HEX", "KHA", "KHP", "KEX", "KFL", "AKP", "SOL", "ADF")  # all nine per leg
+MUSCLES = ("SOL", "HFL", "HEX")  # order of the per-leg muscle arrays (activation, ce_power)
+CLUTCHES = ("KHA", "KHP", "KEX", "KFL", "AKP", "ADF")  # order of the per-leg clutch arrays
+EVENTS = ("TO", "K48", "MAXEXT", "HS", "FF", "MAXFLEX")  # order of the per-leg event flags
+JOINTS = ("hip", "knee", "ankle")  # order of the per-leg joint arrays
+LEGS = ("right", "left")  # leg index 0, 1

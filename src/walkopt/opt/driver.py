@@ -1,0 +1,187 @@
+"""The search loop: the config's stages in order, each from the last one's result, then the pick.
+
+After every unit of work (a generation, an iteration) the checkpoint is saved before history.csv,
+so nothing shown as done is lost; `stop()` returning True ends the loop at the next such point and
+leaves a checkpoint that `--resume` continues in whatever stage it was written. Only process 0
+writes files.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import jax
+import numpy as np
+
+from walkopt import io as files
+from walkopt.config import Config
+from walkopt.model import params
+from walkopt.opt import checkpoint, display, pick, runs
+from walkopt.opt.objective import Objective
+from walkopt.opt.runs import RunError
+from walkopt.opt.stages import Stage, stages
+
+
+@dataclasses.dataclass(frozen=True)
+class Outcome:
+    """How a search ended: complete or stopped, its results folder and summary."""
+
+    complete: bool
+    run_dir: Path
+    summary: dict[str, Any]
+
+
+@dataclasses.dataclass
+class _Books:
+    """The driver's running record: history rows, evaluations, wall time, and the saving of both."""
+
+    path: Path
+    fingerprint: str
+    writer: bool
+    history: list[dict]
+    evaluations: int
+    wall_before: float
+    started: float = dataclasses.field(default_factory=time.perf_counter)
+
+    def wall(self) -> float:
+        return self.wall_before + time.perf_counter() - self.started
+
+    def save(self, stage: str, states: list[Any]) -> None:
+        """Checkpoint first, then history.csv."""
+        if not self.writer:
+            return
+        doc = {
+            "stage": stage,
+            "states": states,
+            "history": self.history,
+            "wall_s": self.wall(),
+            "evaluations": self.evaluations,
+        }
+        checkpoint.save_checkpoint(self.path / "checkpoint.pkl", self.fingerprint, doc)
+        runs.write_history(self.path / "history.csv", self.history)
+
+
+def search(
+    cfg: Config, objective: Objective, resume: bool, quiet: bool, stop: Callable[[], bool]
+) -> Outcome:
+    """Run (or resume) the search of `cfg` on `objective` into `cfg.output.dir`."""
+    run_dir = Path(cfg.output.dir)
+    writer = jax.process_index() == 0
+    plan = stages(cfg)
+    names = [s.name for s in plan]
+    doc = None
+    if resume:
+        doc = checkpoint.load_checkpoint(run_dir / "checkpoint.pkl", cfg.fingerprint())
+    elif writer:
+        runs.prepare(run_dir, cfg.output.overwrite)
+    if writer and not (run_dir / "config.yaml").exists():
+        files.write_text(run_dir / "config.yaml", cfg.to_yaml())
+    try:
+        books = _Books(
+            run_dir,
+            cfg.fingerprint(),
+            writer,
+            list(doc["history"]) if doc else [],
+            int(doc["evaluations"]) if doc else 0,
+            float(doc["wall_s"]) if doc else 0.0,
+        )
+        at = (
+            len(plan) if doc and doc["stage"] == "done" else names.index(doc["stage"]) if doc else 0
+        )
+        saved = doc["states"] if doc else []
+        states = [plan[i].from_numpy(saved[i], objective.dim) for i in range(len(saved))]
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError):
+        raise RunError(f"checkpoint {run_dir / 'checkpoint.pkl'} is corrupt") from None
+    if doc and writer:
+        where = ", ".join(f"{s.name} {s.progress(x)[0]}" for s, x in zip(plan, states))
+        print(f"resuming {run_dir} at stage {doc['stage']} ({where})", file=sys.stderr)
+
+    complete = True
+    with display.progress(quiet or not writer) as bar:
+        for i, stage in enumerate(plan):
+            if i >= len(states):
+                start = plan[i - 1].result(states[i - 1], cfg.pick.candidates) if i else []
+                states.append(stage.init(objective, start))
+                books.evaluations += stage.init_evaluations
+                books.save(stage.name, [s.to_numpy(x) for s, x in zip(plan, states)])
+            task = display.add_stage(bar, stage.description, *stage.progress(states[i]))
+            if i < at:
+                continue
+            tick = time.perf_counter()
+            while not stage.done(states[i]):
+                if stop():
+                    complete = False
+                    break
+                states[i], row = stage.step(objective, states[i])
+                now = time.perf_counter()
+                row["rollouts_per_s"] = row.pop("rollouts") / max(now - tick, 1e-9)
+                row["wall_s"] = books.wall()
+                tick = now
+                books.evaluations += row.pop("evaluations")
+                books.history.append(row)
+                books.save(stage.name, [s.to_numpy(x) for s, x in zip(plan, states)])
+                display.show_row(bar, task, stage.progress(states[i])[0], row)
+            if not complete:
+                break
+    if complete:
+        books.save("done", [s.to_numpy(x) for s, x in zip(plan, states)])
+    summary = _finish(cfg, objective, plan, states, books, complete)
+    return Outcome(complete, run_dir, summary)
+
+
+def _finish(
+    cfg: Config,
+    objective: Objective,
+    plan: tuple[Stage, ...],
+    states: list[Any],
+    books: _Books,
+    complete: bool,
+) -> dict[str, Any]:
+    """The summary and best_params.json; when complete, the final pick, its trace and metrics."""
+    finalists = [c for s, x in zip(plan, states) for c in s.result(x, cfg.pick.candidates)]
+    by_stage = {s.name: s.summary(x) for s, x in zip(plan, states)}
+    best = min(finalists, key=lambda c: c.search_cost)
+    summary: dict[str, Any] = {
+        "problem": objective.name,
+        "algorithm": cfg.ga.algorithm,
+        "refine_method": cfg.refine.method,
+        "complete": complete,
+        "generations": by_stage["ga"]["generations"],
+        "evaluations": books.evaluations,
+        "ga_best_cost": by_stage["ga"]["best_cost"],
+        "refined_cost": by_stage.get("refine", {}).get("best_cost"),
+        "walked": None,
+        "devices": jax.device_count(),
+        "processes": jax.process_count(),
+        "wall_s": books.wall(),
+        "stages": list(by_stage.values()),
+    }
+    if not books.writer:
+        return summary
+    run_dir = books.path
+
+    def take(c: pick.Candidate, **extra: Any) -> None:
+        """Make c the run's result: its summary fields and, for the walking model, best_params.json."""
+        summary.update(
+            best_cost=c.search_cost, best_from=c.label, best_x=[float(v) for v in c.x], **extra
+        )
+        if objective.dim == params.DIM:
+            params.save_json(run_dir / "best_params.json", np.asarray(params.to_physical(c.x)))
+
+    # cheapest and most valuable first: a failure in pick/trace/describe keeps the parameters
+    take(best)
+    files.write_json(run_dir / "summary.json", summary)
+    if complete:
+        chosen = pick.pick(objective.evaluate, finalists, cfg.pick.candidates)
+        take(chosen.candidate, walked=chosen.walked, picked_from=list(chosen.tried))
+        if objective.trace is not None:
+            files.write_npz(run_dir / "trace.npz", objective.trace(chosen.candidate.x))
+        if objective.describe is not None:
+            summary = {**objective.describe(chosen.candidate.x), **summary}
+        files.write_json(run_dir / "summary.json", summary)
+    return summary

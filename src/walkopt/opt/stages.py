@@ -1,0 +1,207 @@
+"""The search's stages behind one protocol: `init`, `step`, `done`, `result`, checkpoint both ways.
+
+A stage owns its state (a pytree or a small host record), returned from every call and never kept
+in the stage object. `step` advances it by one unit of work (a GA generation, a refinement
+iteration) and returns the history row of that unit. `result` hands the best points on: to the next
+stage as its start, and to the final pick.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Protocol
+
+import jax
+import numpy as np
+
+from walkopt.config import Config
+from walkopt.opt import ga, refine
+from walkopt.opt.objective import Objective
+from walkopt.opt.pick import Candidate
+
+
+class Stage(Protocol):
+    """One stage of a search."""
+
+    name: str  # history rows and progress
+    description: str  # progress display
+    init_evaluations: int  # evaluations `init` spends
+
+    def init(self, objective: Objective, start: list[Candidate]) -> Any: ...
+    def step(self, objective: Objective, state: Any) -> tuple[Any, dict]: ...
+    def done(self, state: Any) -> bool: ...
+    def progress(self, state: Any) -> tuple[int, int]: ...
+    def result(self, state: Any, k: int) -> list[Candidate]: ...
+    def summary(self, state: Any) -> dict: ...
+    def to_numpy(self, state: Any) -> Any: ...
+    def from_numpy(self, doc: Any, dim: int) -> Any: ...
+
+
+@dataclasses.dataclass(frozen=True)
+class GAStage:
+    """An evosax GA around the start point for a fixed number of generations."""
+
+    cfg: Config
+    name: str = "ga"
+
+    @property
+    def description(self) -> str:
+        return f"GA {self.cfg.ga.algorithm}"
+
+    @property
+    def init_evaluations(self) -> int:
+        return self.cfg.ga.population
+
+    def init(self, objective: Objective, start: list[Candidate]) -> ga.GAState:
+        """Evaluate the initial population around the objective's start point."""
+        key = jax.random.PRNGKey(self.cfg.ga.seed)
+        return jax.block_until_ready(ga.init(key, objective, self.cfg.ga))
+
+    def step(self, objective: Objective, state: ga.GAState) -> tuple[ga.GAState, dict]:
+        """One generation; its history row."""
+        state, info = ga.generation(state, objective.evaluate)
+        state = jax.block_until_ready(state)
+        row = {
+            "stage": self.name,
+            "iteration": int(state.generation),
+            "best_cost": float(info["best_cost"]),
+            "median_cost": float(info["median_cost"]),
+            "frac_walked": float(info["frac_walked"]),
+            "cost": float(info["generation_best_cost"]),
+            "rollouts": self.cfg.ga.population,
+            "evaluations": self.cfg.ga.population,
+        }
+        return state, row
+
+    def done(self, state: ga.GAState) -> bool:
+        return int(state.generation) >= self.cfg.ga.generations
+
+    def progress(self, state: ga.GAState) -> tuple[int, int]:
+        return int(state.generation), self.cfg.ga.generations
+
+    def result(self, state: ga.GAState, k: int) -> list[Candidate]:
+        """The k best distinct points found, best first, labelled ga-1, ga-2, ..."""
+        xs, costs = ga.top_candidates(state, k)
+        return [Candidate(f"ga-{i + 1}", x, float(c)) for i, (x, c) in enumerate(zip(xs, costs))]
+
+    def summary(self, state: ga.GAState) -> dict:
+        return {
+            "stage": self.name,
+            "algorithm": self.cfg.ga.algorithm,
+            "generations": int(state.generation),
+            "best_cost": float(state.best_cost),
+        }
+
+    def to_numpy(self, state: ga.GAState) -> list[np.ndarray]:
+        return ga.to_numpy(state)
+
+    def from_numpy(self, doc: list[np.ndarray], dim: int) -> ga.GAState:
+        return ga.from_numpy(doc, dim, self.cfg.ga)
+
+
+@dataclasses.dataclass(frozen=True)
+class RefineProgress:
+    """The refinement stage: its start points, the one in progress and the finished ones."""
+
+    starts: np.ndarray  # [k, dim]
+    index: int  # start point in progress
+    current: refine.RefineState | None  # None: not started yet
+    results: tuple[dict, ...]  # finished: {"x", "cost", "walked"}
+
+
+@dataclasses.dataclass(frozen=True)
+class RefineStage:
+    """Gradient refinement of the previous stage's best `refine.top_k` points, one after another."""
+
+    cfg: Config
+    name: str = "refine"
+
+    @property
+    def description(self) -> str:
+        return f"refine {self.cfg.refine.method}"
+
+    init_evaluations: int = 0  # each start point is evaluated in its first `step`
+
+    def init(self, objective: Objective, start: list[Candidate]) -> RefineProgress:
+        """Take the best `top_k` start points (none if the refinement is off)."""
+        r = self.cfg.refine
+        k = 0 if r.method == "none" or r.iterations == 0 else r.top_k
+        starts = np.asarray([c.x for c in start[:k]], np.float32).reshape(-1, objective.dim)
+        return RefineProgress(starts, 0, None, ())
+
+    def step(self, objective: Objective, state: RefineProgress) -> tuple[RefineProgress, dict]:
+        """One iteration on the current start point (started first if it is new)."""
+        r = self.cfg.refine
+        current, rollouts, evaluations = state.current, refine.rollouts_per_step(r), 1
+        if current is None:
+            current = jax.block_until_ready(
+                refine.refine_init(objective, state.starts[state.index], r)
+            )
+            rollouts, evaluations = 2 * rollouts, 2
+        current, info = refine.refine_step(objective, current, r)
+        current = jax.block_until_ready(current)
+        row = {
+            "stage": f"{self.name}-{state.index + 1}",
+            "iteration": int(current.iteration),
+            "best_cost": float(current.cost),
+            "frac_walked": float(current.walked),
+            "cost": float(info["candidate_cost"]),
+            "followed_value": float(info["value"]),
+            "grad_norm": float(info["grad_norm"]),
+            "accepted": bool(info["accepted"]),
+            "rollouts": rollouts,
+            "evaluations": evaluations,
+        }
+        if int(current.iteration) < r.iterations and not bool(current.done):
+            return dataclasses.replace(state, current=current), row
+        finished = {
+            "x": np.asarray(jax.nn.sigmoid(current.z)),
+            "cost": float(current.cost),
+            "walked": bool(current.walked),
+        }
+        return RefineProgress(state.starts, state.index + 1, None, (*state.results, finished)), row
+
+    def done(self, state: RefineProgress) -> bool:
+        return state.index >= len(state.starts)
+
+    def progress(self, state: RefineProgress) -> tuple[int, int]:
+        iterations = self.cfg.refine.iterations
+        current = 0 if state.current is None else int(state.current.iteration)
+        return state.index * iterations + current, len(state.starts) * iterations
+
+    def result(self, state: RefineProgress, k: int) -> list[Candidate]:
+        """Every refined point, labelled refine-1, refine-2, ... in the order of their starts."""
+        return [
+            Candidate(f"{self.name}-{i + 1}", np.asarray(r["x"]), r["cost"])
+            for i, r in enumerate(state.results)
+        ]
+
+    def summary(self, state: RefineProgress) -> dict:
+        return {
+            "stage": self.name,
+            "method": self.cfg.refine.method,
+            "refined": len(state.results),
+            "best_cost": min((r["cost"] for r in state.results), default=None),
+        }
+
+    def to_numpy(self, state: RefineProgress) -> dict:
+        return {
+            "starts": state.starts,
+            "index": state.index,
+            "current": None if state.current is None else refine.to_numpy(state.current),
+            "results": list(state.results),
+        }
+
+    def from_numpy(self, doc: dict, dim: int) -> RefineProgress:
+        current = doc["current"]
+        return RefineProgress(
+            starts=np.asarray(doc["starts"], np.float32).reshape(-1, dim),
+            index=int(doc["index"]),
+            current=None if current is None else refine.from_numpy(current, dim, self.cfg.refine),
+            results=tuple(doc["results"]),
+        )
+
+
+def stages(cfg: Config) -> tuple[Stage, ...]:
+    """The stages a config runs, in order."""
+    return (GAStage(cfg), RefineStage(cfg))
