@@ -107,7 +107,7 @@ def test_sigkill_then_resume_matches_uninterrupted_run(workdir, uninterrupted):
     code, stdout, err = finish(start(workdir, out, "--resume", str(out)))
     assert code == 0, err
     # it resumed at the checkpointed generation: only the generation in flight is recomputed
-    assert f"GA generation {saved}," in err
+    assert f" {saved}/{GENERATIONS} done" in err
     assert (out / "best_params.json").read_text() == (
         uninterrupted / "best_params.json"
     ).read_text()

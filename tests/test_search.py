@@ -15,7 +15,7 @@ import yaml
 from walkopt import search
 from walkopt.config import load_config
 from walkopt.model import params
-from walkopt.opt import checkpoint as runs
+from walkopt.opt import runs
 
 CONFIG = {
     "problem": "sphere",

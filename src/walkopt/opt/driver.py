@@ -98,8 +98,10 @@ def search(
     except (KeyError, TypeError, ValueError, IndexError, AttributeError):
         raise RunError(f"checkpoint {run_dir / 'checkpoint.pkl'} is corrupt") from None
     if doc and writer:
-        where = ", ".join(f"{s.name} {s.progress(x)[0]}" for s, x in zip(plan, states))
-        print(f"resuming {run_dir} at stage {doc['stage']} ({where})", file=sys.stderr)
+        done = ", ".join(
+            f"{s.description} {'{}/{}'.format(*s.progress(x))} done" for s, x in zip(plan, states)
+        )
+        print(f"resuming {run_dir} in stage {doc['stage']} ({done})", file=sys.stderr)
 
     complete = True
     with display.progress(quiet or not writer) as bar:

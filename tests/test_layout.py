@@ -1,0 +1,100 @@
+"""The package layout: each package imports only downward, and the parameter pytree matches the table."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import numpy as np
+
+from walkopt.model import params
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "walkopt"
+
+# Levels: a module may import walkopt modules of its own level or below, never above.
+LEVELS = {
+    "io": 0,
+    "model": 0,
+    "config": 1,
+    "analysis": 2,
+    "opt": 3,
+    "cli": 4,
+    "search": 4,
+    "evaluate": 4,
+    "report": 4,
+    "body": 4,
+}
+
+
+def _home(module: str) -> str:
+    """The layout unit of a dotted walkopt module name: its package or top-level module."""
+    return module.split(".")[1] if "." in module else "__init__"
+
+
+def _imports(path: Path) -> set[str]:
+    """walkopt modules imported anywhere in a file (also inside functions)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("walkopt"):
+            found.add(node.module)
+            found.update(f"{node.module}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.Import):
+            found.update(a.name for a in node.names if a.name.startswith("walkopt"))
+    return {m for m in found if m != "walkopt"}
+
+
+def _graph() -> dict[str, set[str]]:
+    graph = {}
+    for path in SRC.rglob("*.py"):
+        rel = path.relative_to(SRC.parent).with_suffix("")
+        name = ".".join(rel.parts).removesuffix(".__init__")
+        graph[name] = {m for m in _imports(path) if _known(m)}
+    return graph
+
+
+def _known(module: str) -> bool:
+    """A module of the package (not an attribute imported from one)."""
+    parts = module.split(".")
+    return (SRC.parent.joinpath(*parts).with_suffix(".py")).exists() or (
+        SRC.parent.joinpath(*parts) / "__init__.py"
+    ).exists()
+
+
+def test_every_package_imports_only_downward():
+    for module, deps in _graph().items():
+        if module == "walkopt":
+            continue
+        level = LEVELS[_home(module)]
+        for dep in deps:
+            assert LEVELS[_home(dep)] <= level, f"{module} imports {dep} from above"
+
+
+def test_model_imports_nothing_but_the_model_and_io():
+    for module, deps in _graph().items():
+        if _home(module) == "model":
+            assert {_home(d) for d in deps} <= {"model", "io"}, (module, deps)
+
+
+def test_no_import_cycle():
+    graph = _graph()
+    state: dict[str, int] = {}
+
+    def visit(node: str, path: tuple[str, ...]) -> None:
+        if state.get(node) == 2:
+            return
+        assert state.get(node) != 1, f"import cycle: {' -> '.join((*path, node))}"
+        state[node] = 1
+        for dep in graph.get(node, ()):
+            visit(dep, (*path, node))
+        state[node] = 2
+
+    for node in graph:
+        visit(node, ())
+
+
+def test_parameter_pytree_has_the_table_order():
+    names = [f.name for f in params.Params.__dataclass_fields__.values()]
+    assert tuple(names) == params.NAMES
+    p = params.Params.from_vector(params.defaults())
+    for i, name in enumerate(params.NAMES):
+        assert float(getattr(p, name)) == np.float32(params.defaults()[i])
