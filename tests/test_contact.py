@@ -51,10 +51,9 @@ def test_pushed_block_feels_kinetic_friction():
     def step(c, _):
         x, z, vx, vz, st = c
         fx, fy, st = contact.ground_forces(st, jnp.array([[x, z]]), jnp.array([[vx, vz]]), gp)
-        _, cy = contact.contact_damping(st, jnp.array([[x, z]]), gp)
-        cy = jnp.where(fy > 0, cy, 0.0)
-        vz = (vz + dt * (fy[0] / m - contact.G)) / (1.0 + dt * cy[0] / m)
-        vx = vx + dt * (fx[0] + push) / m
+        cx, cy = contact.contact_damping(st, jnp.array([[x, z]]), jnp.array([[vx, vz]]), fy, gp)
+        vz = vz + dt * (fy[0] - m * contact.G) / (m + dt * cy[0])  # the dampers implicit
+        vx = vx + dt * (fx[0] + push) / (m + dt * cx[0])
         return (x + dt * vx, z + dt * vz, vx, vz, st), (fx[0], fy[0], vx, st.stick[0])
 
     c0 = (0.0, -0.01, 0.0, 0.0, contact.init_contact(jnp.zeros(1)))
@@ -69,34 +68,61 @@ def test_pushed_block_feels_kinetic_friction():
     assert accel == pytest.approx(push / m - gp.mu_slide * contact.G, rel=0.02)
 
 
-def test_limits_push_back_only_beyond_range():
+def test_stops_push_back_only_beyond_range_and_damp_only_while_pushing():
     lim = contact.JointLimits()
-    tau, _ = contact.limit_torques(jnp.array([0.1, 0.5, 0.0]), jnp.zeros(3), lim)
-    assert np.all(np.asarray(tau) == 0.0)
-    tau, damping = contact.limit_torques(jnp.array([0.0, -0.1, 0.0]), jnp.zeros(3), lim)
-    assert float(tau[1]) == pytest.approx(lim.k * 0.1) and float(damping[1]) > 0.0
-    # moving out of the limit fast enough: the stop never pulls
-    tau, _ = contact.limit_torques(jnp.array([0.0, -0.1, 0.0]), jnp.array([0.0, 1.0, 0.0]), lim)
-    assert float(tau[1]) == 0.0
+    tau, damping = contact.limit_torques(jnp.array([0.1, 0.5, 0.0]), jnp.zeros(3), lim)
+    assert np.all(np.asarray(tau) == 0.0) and np.all(np.asarray(damping) == 0.0)
+    # the knee 2 deg beyond its hyperextension stop (at 5 deg of flexion): 40 N*m/deg * 2 deg
+    knee = np.radians(5.0 - 2.0)
+    tau, damping = contact.limit_torques(jnp.array([0.0, knee, 0.0]), jnp.zeros(3), lim)
+    assert float(tau[1]) == pytest.approx(80.0, rel=1e-3)
+    assert float(damping[1]) == pytest.approx(lim.k * np.radians(2.0) / lim.w_max, rel=1e-3)
+    # body weight at 10 cm in front of the knee (80 N*m) holds it no more than 2 deg beyond
+    assert lim.k * np.radians(2.0) >= 80.0 * (1 - 1e-3)
+    # leaving the stop faster than w_max: the stop neither pulls nor brakes
+    tau, damping = contact.limit_torques(
+        jnp.array([0.0, knee, 0.0]), jnp.array([0.0, 1.5 * lim.w_max, 0.0]), lim
+    )
+    assert float(tau[1]) == 0.0 and float(damping[1]) == 0.0
+
+
+def test_kinetic_friction_never_reverses_a_point_within_a_step():
+    """An impact's friction impulse mu F_y dt can exceed a light foot's momentum; implicitly
+    integrated (the friction as the damper c = mu F_y / |v|) the point slows, never reverses."""
+    pos, vel = jnp.array([[0.0, -0.02]]), jnp.array([[-2.0, -1.0]])
+    st = contact.init_contact(pos[:, 0])
+    fx, fy, st = contact.ground_forces(st, pos, vel, GP)
+    cx, _ = contact.contact_damping(st, pos, vel, fy, GP)
+    m, dt = 1.2, 5e-4
+    assert abs(float(fx[0])) * dt > m * 2.0  # explicitly, friction alone would reverse it
+    assert float(cx[0]) == pytest.approx(GP.mu_slide * float(fy[0]) / 2.0, rel=1e-6)
+    v_new = -2.0 + dt * float(fx[0]) / (m + dt * float(cx[0]))
+    assert -2.0 < v_new <= 0.0
 
 
 # -- the whole body dropped onto the ground, joints held by a stiff PD (a rigid statue) -----------
 
 
 def _drop(dt: float, seconds: float, kp: float = 3000.0, kd: float = 60.0, height: float = 0.05):
-    """Drop the body from `height` with all leg joints held at 0 by a PD; returns traces."""
+    """Drop the body from `height`, leg joints held by a PD (knees at 10 deg, inside their range,
+    feet flat); returns traces."""
     s = sim.build(sim.SimConfig(dt=dt))
     p = params.Params.from_vector(jnp.asarray(params.defaults(), jnp.float32))
     st = start.init(s, p)
-    qpos = jnp.zeros(9).at[1].set(height)
+    ref = jnp.radians(jnp.array([5.0, 10.0, 5.0]))  # thigh 5 deg forward, shank 5 back, foot flat
+    qpos = jnp.concatenate([jnp.array([0.0, height, 0.0]), ref, ref])
     st = st.replace(data=st.data.replace(qpos=qpos, qvel=jnp.zeros(9)))
     st = st.replace(ground=contact.init_contact(kinematics.site_positions(s.geo, qpos)[:, 0]))
 
     def body(c, _):
         x = sim.ground(s, sim.sense(s, sim.Step(s0=c, s=c, p=p)))
-        tau = -kp * x.k.q - kd * x.k.qd
-        z = jnp.zeros((2, 3))
-        a = sim.Actuation(tau, jnp.zeros((2, 9)), z[:, 0], z, z + kd, c.l_ce, z, z, z, z[:, 0])
+        tau = -kp * (x.k.q - ref) - kd * x.k.qd
+        z, z2, z6 = jnp.zeros((2, 3)), jnp.zeros(2), jnp.zeros((2, 6))
+        a = sim.Actuation(
+            torque=tau, unit_force=jnp.zeros((2, 9)), ankle_pd=z2, limit=z, damping=z + kd,
+            limit_damping=z, l_ce=c.l_ce, v_ce=z, f_ce=z, stim=z, node_residual=z2,
+            hill_residual=z, f_se=z, f_cl=z6, pe_work=z, be_work=z,
+        )  # fmt: skip
         x = sim.integrate(s, x.replace(a=a, engage=jnp.zeros((2, 6), bool)))
         return x.s, (x.grf, x.k.pts, x.s.data.qpos)
 

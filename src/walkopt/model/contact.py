@@ -13,6 +13,7 @@ rows "ground". The stick flag and anchor are state; a point off the ground alway
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax.numpy as jnp
 from flax import struct
@@ -87,41 +88,59 @@ def ground_forces(
 
 
 def contact_damping(
-    state: ContactState, pos: jnp.ndarray, gp: GroundParams
+    state: ContactState, pos: jnp.ndarray, vel: jnp.ndarray, fy: jnp.ndarray, gp: GroundParams
 ) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """Velocity derivatives -dF_x/dv_x, -dF_y/dv_y (N*s/m, >= 0) for implicit integration."""
+    """Damping -dF_x/dv_x, -dF_y/dv_y (N*s/m, >= 0) of each point, for implicit integration.
+
+    Vertical: k_y pen / v_max_y where the ground pushes. Horizontal: the stiction damper of a
+    stuck point, and for a sliding point the friction written as a damper, F_x = -c v_x with
+    c = mu_slide F_y / max(|v_x|, v_lim) (the same force as `ground_forces` at the step's start).
+    Integrated implicitly, kinetic friction then never reverses a point's velocity within a step
+    (explicitly, an impact's friction impulse mu F_y dt can exceed the foot's momentum and do
+    positive work).
+    """
     x, z = pos[..., 0], pos[..., 1]
     pen = jnp.maximum(-z, 0.0)
-    c_y = gp.k_y * pen / gp.v_max_y
-    c_x = jnp.where(state.stick, gp.k_x * jnp.abs(x - state.anchor) / gp.v_max_x, 0.0)
+    pushing = fy > 0.0
+    c_y = jnp.where(pushing, gp.k_y * pen / gp.v_max_y, 0.0)
+    c_stick = gp.k_x * jnp.abs(x - state.anchor) / gp.v_max_x
+    c_slide = gp.mu_slide * fy / jnp.maximum(jnp.abs(vel[..., 0]), gp.v_lim)
+    c_x = jnp.where(state.stick, c_stick, jnp.where(pushing, c_slide, 0.0))
     return c_x, c_y
 
 
 @dataclasses.dataclass(frozen=True)
 class JointLimits:
-    """Soft joint limits as one-sided spring-dampers (Geyer & Herr 2010 form, own ranges).
+    """Joint stops as one-sided spring-dampers (the Geyer & Herr 2010 form), stiff enough to be
+    structure rather than support.
 
-    tau = k * d * (1 - d_dot / w_max) with d the (signed, into-the-limit) excursion beyond the range,
-    clipped so the limit never pulls: k = 0.3 N*m/deg = 17.2 N*m/rad and w_max = 1 deg/s (Geyer &
-    Herr 2010), a damper-dominated stop whose stiff damping the integrator treats implicitly. Ranges per joint [hip, knee, ankle] in rad, flexion/dorsiflexion
-    positive: hip -50..120 deg, knee 0..150 deg (hyperextension stop at full extension), ankle
-    -40..25 deg.
+    tau = k d (1 - d_dot / w_max), clipped so the stop never pulls, with d >= 0 the excursion into
+    the stop. Ranges per joint [hip, knee, ankle] in rad, flexion/dorsiflexion positive: hip
+    -50..120 deg, knee 5..150 deg (the hyperextension stop at 5 deg of flexion, Geyer & Herr 2010),
+    ankle -40..25 deg. Stiffness: Geyer & Herr's 0.3 N*m/deg lets body weight sink a stance knee
+    10-20 deg into its stop, where the stop's damping (w_max = 1 deg/s) then carries the leg like
+    a viscous brake. Here k = 40 N*m/deg (2292 N*m/rad): a hyperextending moment of body weight at
+    10 cm in front of the knee (80 N*m) holds it 2 deg beyond the stop. w_max = 1 rad/s: the
+    damping equals the spring at 1 rad/s into the stop, and is zero wherever the stop does not push
+    (so it never brakes a joint leaving its stop). Hand choices, stated in docs/model.md.
     """
 
-    lower: tuple[float, float, float] = (-0.873, 0.0, -0.698)
-    upper: tuple[float, float, float] = (2.094, 2.618, 0.436)
-    k: float = 17.2  # N*m/rad
-    w_max: float = 0.01745  # rad/s (1 deg/s)
+    lower: tuple[float, float, float] = tuple(math.radians(a) for a in (-50.0, 5.0, -40.0))
+    upper: tuple[float, float, float] = tuple(math.radians(a) for a in (120.0, 150.0, 25.0))
+    k: float = 40.0 * 180.0 / math.pi  # N*m/rad (40 N*m/deg)
+    w_max: float = 1.0  # rad/s
 
 
 def limit_torques(
     q: jnp.ndarray, qd: jnp.ndarray, lim: JointLimits
 ) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """Soft-limit torques and their damping -dtau/dqd for leg joints q, qd (..., 3)."""
+    """Stop torques and their damping -dtau/dqd (zero where the stop does not push), (..., 3)."""
     lo, hi = jnp.asarray(lim.lower), jnp.asarray(lim.upper)
     below = jnp.maximum(lo - q, 0.0)  # excursion below the range: pushes +
     above = jnp.maximum(q - hi, 0.0)  # excursion above the range: pushes -
     tau_lo = jnp.maximum(lim.k * below * (1.0 - qd / lim.w_max), 0.0)
     tau_hi = jnp.maximum(lim.k * above * (1.0 + qd / lim.w_max), 0.0)
-    damping = lim.k * (below + above) / lim.w_max
+    damping = jnp.where(tau_lo > 0.0, lim.k * below / lim.w_max, 0.0) + jnp.where(
+        tau_hi > 0.0, lim.k * above / lim.w_max, 0.0
+    )
     return tau_lo - tau_hi, damping

@@ -18,6 +18,7 @@ legs and batches. Velocities are + when lengthening.
 import math
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 from flax import struct
 from jax import Array
@@ -32,9 +33,11 @@ C = 0.05  # f_l at l_CE = l_opt (1 +- w)
 N = 1.5  # eccentric force enhancement, in F_max
 K = 5.0  # force-velocity curvature
 FV_MAX = N + 0.01  # upper clip of f_v when inverting it (see ce_velocity)
+V_ECC_MAX = 4.2  # fastest CE lengthening, in v_max: ce_velocity(FV_MAX) (see ce_velocity)
 S_MIN = 0.01  # lower clip of the neural input S (eq. 2)
 RHO = 0.5  # Geyer & Herr 2010 rho (pennation / length factor), see Geometry below
 AFL_FLOOR = 1e-6  # floor of A f_l when dividing by it (see fibre_velocity)
+FIBRE_ITERATIONS = 5  # Newton iterations of the backward-Euler fibre step (docs/model.md)
 
 
 @struct.dataclass
@@ -278,12 +281,119 @@ def mtu_lengths(q: ArrayLike, l_opt: ArrayLike) -> Array:
     )
 
 
+def mtu_joint_torques(f_se: ArrayLike, q: ArrayLike) -> Array:
+    """Each MTU's torque [2, 3] on its joint (N·m): SOL on the ankle, HFL and HEX on the hip."""
+    return jnp.stack(
+        [
+            soleus_torque(f_se[:, 0], q[:, 2]),
+            mtu_torque_const_arm(f_se[:, 1], HFL.arm, HFL.sign),
+            mtu_torque_const_arm(f_se[:, 2], HEX.arm, HEX.sign),
+        ],
+        axis=-1,
+    )
+
+
 def mtu_torques(f_se: ArrayLike, q: ArrayLike) -> Array:
     """Joint torques [2, 3] (hip, knee, ankle; N·m) of the series-spring tensions f_se [2, 3]."""
-    hip = mtu_torque_const_arm(f_se[:, 1], HFL.arm, HFL.sign) + mtu_torque_const_arm(
-        f_se[:, 2], HEX.arm, HEX.sign
+    each = mtu_joint_torques(f_se, q)
+    hip = each[:, 1] + each[:, 2]
+    return jnp.stack([hip, jnp.zeros_like(hip), each[:, 0]], axis=-1)
+
+
+def tendon_energy(l_ce: ArrayLike, q: ArrayLike, p: Params) -> Array:
+    """Elastic energy 0.5 k max(stretch, 0)^2 [2, 3] of the series springs (J)."""
+    c = mtu_constants(p)
+    stretch = jnp.maximum(mtu_lengths(q, c.l_opt) - l_ce - c.l_slack, 0.0)
+    return 0.5 * c.k_se * stretch**2
+
+
+def _narrow(
+    bracket: tuple[Array, Array, Array, Array], l: Array, g: Array
+) -> tuple[Array, Array, Array, Array]:
+    """Shrink a root bracket (lo, hi, g(lo) >= 0, g(hi) <= 0) of a falling g with a point inside."""
+    lo, hi, g_lo, g_hi = bracket
+    inside = (l > lo) & (l < hi)
+    up = inside & (g > 0.0)
+    down = inside & (g <= 0.0)
+    return (
+        jnp.where(up, l, lo),
+        jnp.where(down, l, hi),
+        jnp.where(up, g, g_lo),
+        jnp.where(down, g, g_hi),
     )
-    return jnp.stack([hip, jnp.zeros_like(hip), soleus_torque(f_se[:, 0], q[:, 2])], axis=-1)
+
+
+class FibreStep(NamedTuple):
+    """A backward-Euler fibre step: the new length and what the CE does over the step."""
+
+    l_ce: Array  # [2, 3] m, at the end of the step
+    v_ce: Array  # [2, 3] m/s, (l_ce - l_ce,0) / dt
+    f_ce: Array  # [2, 3] N, the force the CE transmits at the end of the step (force balance)
+    hill_residual: Array  # [2, 3] N, f_ce - A F_max f_l f_v: how far from eq. 1 the step ends
+
+
+def fibre_step(
+    l0: ArrayLike,
+    q: ArrayLike,
+    cl: clutch.ClutchState,
+    p: Params,
+    act: ArrayLike,
+    dt: float,
+    iterations: int = FIBRE_ITERATIONS,
+) -> FibreStep:
+    """Backward Euler on the fibre's force balance (eq. 1) at the end of the step.
+
+    Solves g(l) = F_bal(l) - A F_max f_l(l) f_v((l - l0) / dt) = 0 for the new fibre length l,
+    F_bal = tendon force (minus the AKP clutch for the soleus) - F_PE + F_BE, the force the CE must
+    transmit. g falls with l and changes sign on [l0 - dt v_max l_opt, l0 + dt V_ECC_MAX v_max
+    l_opt] unless the CE cannot balance the load at any admissible speed (then the step ends at
+    the bound). A fixed number of safeguarded Newton steps (each muscle's g depends on its own
+    length only, so one jvp gives the diagonal) solves it, from the linearly implicit Euler step, on the piece of g between its kinks
+    (where the tendon or the AKP clutch goes slack) that holds the root; where Newton would leave
+    the bracket, the secant of the bracket is taken. The force residual, not the
+    velocity one, is solved: with a stiff tendon F_bal is nearly linear in l and Newton lands in
+    one step, where the inverse f_v would turn a few newtons into the CE's whole speed range.
+
+    The CE force and velocity returned are the end-of-step values that also set the tendon force
+    and the joint torques, so the CE power and the power delivered to the joints come from the same
+    force: the energy books close whatever the number of iterations; `hill_residual` says how well
+    eq. 1 itself is solved.
+    """
+    c = mtu_constants(p)
+    l0 = jnp.asarray(l0)
+
+    def balance(l_ce: Array) -> tuple[Array, Array]:
+        _, f_fib = tendon_forces(l_ce, q, cl, p)[:2]
+        f_bal = f_fib - f_pe(l_ce, c.l_opt, c.f_max) + f_be(l_ce, c.l_opt, c.f_max)
+        f_hill = act * c.f_max * f_l(l_ce, c.l_opt) * f_v((l_ce - l0) / dt, c.l_opt, c.v_max)
+        return f_bal - f_hill, f_bal
+
+    def velocity(l_ce: Array) -> Array:
+        _, f_fib = tendon_forces(l_ce, q, cl, p)[:2]
+        return fibre_velocity(l_ce, f_fib, act, c.f_max, c.l_opt, c.v_max)[0]
+
+    reach = dt * c.v_max * c.l_opt
+    bracket = (l0 - 1.001 * reach, l0 + 1.001 * V_ECC_MAX * reach)
+    bracket = (*bracket, balance(bracket[0])[0], balance(bracket[1])[0])
+    # g has a kink where the tendon (and, for the soleus, the AKP clutch) goes slack: decide the
+    # side of the root there first, so Newton works on a smooth piece
+    taut = mtu_lengths(q, c.l_opt) - c.l_slack
+    akp = cl.rest[:, 4] - clutch.clutch_lengths(q)[:, 4]
+    akp = jnp.where(cl.engaged[:, 4], akp, taut[:, 0])
+    for kink in (taut, taut.at[:, 0].set(akp)):
+        bracket = _narrow(bracket, kink, balance(jnp.clip(kink, *bracket[:2]))[0])
+    v0, dv0 = jax.jvp(velocity, (l0,), (jnp.ones_like(l0),))
+    l = jnp.clip(l0 + dt * v0 / (1.0 - dt * jnp.minimum(dv0, 0.0)), *bracket[:2])
+    for _ in range(iterations):
+        (r, _), (dr, _) = jax.jvp(balance, (l,), (jnp.ones_like(l),))
+        bracket = _narrow(bracket, l, r)
+        lo, hi, g_lo, g_hi = bracket
+        newton = l - r / jnp.where(dr < 0.0, dr, -1.0)
+        secant = (lo * g_hi - hi * g_lo) / jnp.where(g_hi < g_lo, g_hi - g_lo, -1.0)
+        inside = (dr < 0.0) & (newton > lo) & (newton < hi)
+        l = jnp.where(inside, newton, jnp.clip(secant, lo, hi))
+    r, f_bal = balance(l)
+    return FibreStep(l, (l - l0) / dt, f_bal, r)
 
 
 def tendon_forces(

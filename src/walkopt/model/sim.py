@@ -26,7 +26,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from walkopt.model import body, clutch, contact, control, kinematics, muscle, start
+from walkopt.model import body, clutch, contact, control, kinematics, ledger, muscle, start
 from walkopt.model.body import mjx
 from walkopt.model.params import Params
 from walkopt.model.state import SimConfig, Simulator, State
@@ -73,11 +73,17 @@ class Actuation(NamedTuple):
     ankle_pd: jnp.ndarray  # [2]
     limit: jnp.ndarray  # [2, 3]
     damping: jnp.ndarray  # [2, 3] -dtorque/dqd of the limits and the swing ankle PD
+    limit_damping: jnp.ndarray  # [2, 3] the limits' part of it
     l_ce: jnp.ndarray  # [2, 3] next fibre lengths
     v_ce: jnp.ndarray  # [2, 3] fibre velocity over the step
     f_ce: jnp.ndarray  # [2, 3]
     stim: jnp.ndarray  # [2, 3]
     node_residual: jnp.ndarray  # [2] Achilles - (soleus fibre + AKP) force balance (N)
+    hill_residual: jnp.ndarray  # [2, 3] m/s, how far the fibre step is from solving eq. 1
+    f_se: jnp.ndarray  # [2, 3] series-spring tensions (N)
+    f_cl: jnp.ndarray  # [2, 6] clutch forces (N or N·m)
+    pe_work: jnp.ndarray  # [2, 3] J, work of the parallel elasticity on the fibre end
+    be_work: jnp.ndarray  # [2, 3] J, work of the buffer elasticity on the fibre end
 
 
 @struct.dataclass
@@ -93,6 +99,8 @@ class Step:
     events: jnp.ndarray | None = None  # [2, 6] bool, `vocab.EVENTS` order
     engage: jnp.ndarray | None = None  # [2, 6] bool, clutches engaging this step
     a: Actuation | None = None
+    flows: ledger.Flows | None = None  # work of every source over the step
+    energy: tuple[jnp.ndarray, ...] | None = None  # body, tendon, clutch energy at the step start
 
 
 class Out(NamedTuple):
@@ -110,6 +118,8 @@ class Out(NamedTuple):
     grf: jnp.ndarray
     com_x: jnp.ndarray
     node_residual: jnp.ndarray
+    hill_residual: jnp.ndarray
+    flows: ledger.Flows  # work of every source over the step (J)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -129,8 +139,7 @@ def sense(sim: Simulator, x: Step) -> Step:
 def ground(sim: Simulator, x: Step) -> Step:
     """Ground reaction forces [4, 2] (F_x, F_y) and their damping [4, 2] at the contact points."""
     fx, fy, g = contact.ground_forces(x.s.ground, x.k.pts, x.k.vel, sim.gp)
-    cx, cy = contact.contact_damping(g, x.k.pts, sim.gp)
-    cy = jnp.where(fy > 0.0, cy, 0.0)
+    cx, cy = contact.contact_damping(g, x.k.pts, x.k.vel, fy, sim.gp)
     return x.replace(
         s=x.s.replace(ground=g),
         grf=jnp.stack([fx, fy], -1),
@@ -160,15 +169,8 @@ def actuate(sim: Simulator, x: Step) -> Step:
     stim = jnp.stack([s_sol, s_hfl, s_hex], axis=-1)
     act = muscle.activation_step(s.act, stim, dt)
 
-    # fibre velocity from the force balance, linearly implicit in l_ce
-    def velocity(l_ce: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
-        _, f_fib, _ = muscle.tendon_forces(l_ce, k.q, s.clutch, p)
-        return muscle.fibre_velocity(l_ce, f_fib, act, c.f_max, c.l_opt, c.v_max)
-
-    (v, f_ce), (dv, _) = jax.jvp(velocity, (s.l_ce,), (jnp.ones_like(s.l_ce),))
-    l_ce = s.l_ce + dt * v / (1.0 - dt * jnp.minimum(dv, 0.0))
-    v_eff = (l_ce - s.l_ce) / dt
-
+    fib = muscle.fibre_step(s.l_ce, k.q, s.clutch, p, act, dt, sim.cfg.fibre_iterations)
+    l_ce, v_eff = fib.l_ce, fib.v_ce
     f_se, f_fibre, f_cl = muscle.tendon_forces(l_ce, k.q, s.clutch, p)
     pd = control.ankle_pd(fsm[:, 0], k.q[:, 2], k.qd[:, 2], p.theta_ref_a, cc)
     lim, lim_d = contact.limit_torques(k.q, k.qd, sim.lim)
@@ -191,11 +193,17 @@ def actuate(sim: Simulator, x: Step) -> Step:
         ankle_pd=pd,
         limit=lim,
         damping=lim_d.at[:, 2].add(pd_damping),
+        limit_damping=lim_d,
         l_ce=l_ce,
         v_ce=v_eff,
-        f_ce=f_ce,
+        f_ce=fib.f_ce,
         stim=stim,
         node_residual=residual,
+        hill_residual=fib.hill_residual,
+        f_se=f_se,
+        f_cl=f_cl,
+        pe_work=-muscle.f_pe(l_ce, c.l_opt, c.f_max) * (l_ce - s.l_ce),
+        be_work=muscle.f_be(l_ce, c.l_opt, c.f_max) * (l_ce - s.l_ce),
     )
     return x.replace(s=s.replace(act=act, delay_ap=delay_ap, delay_hip=delay_hip), a=a)
 
@@ -204,18 +212,60 @@ def integrate(sim: Simulator, x: Step) -> Step:
     """Latch the clutches, advance the fibres, and step the body: MJX dynamics, semi-implicit Euler.
 
     Solves (M + dt D) qacc = qfrc_smooth, D = J^T diag(c) J + diag(leg damping), with the ground
-    forces at the contact points (Jacobians J) and the joint torques applied as qfrc_applied.
+    forces at the contact points (Jacobians J) and the joint torques applied as qfrc_applied; the
+    energy of the step start and the work of every source over the step go to the ledger.
     """
     dt, k, a, s = sim.cfg.dt, x.k, x.a, x.s
     cl = clutch.clutch_update(s.clutch, clutch.unit_lengths(k.q, x.s0.l_ce[:, 0]), x.engage)
     qfrc = jnp.einsum("pci,pc->i", k.jac, x.grf).at[3:].add(a.torque.reshape(-1))
     d = mjx.forward(sim.mx, s.data.replace(qfrc_applied=qfrc))
+    mass_matrix = mjx.full_m(sim.mx, d)
     big_d = jnp.einsum("pci,pc,pcj->ij", k.jac, x.ground_damping, k.jac)
     big_d = big_d.at[3:, 3:].add(jnp.diag(a.damping.reshape(-1)))
-    qacc = jnp.linalg.solve(mjx.full_m(sim.mx, d) + dt * big_d, d.qfrc_smooth)
+    qacc = jnp.linalg.solve(mass_matrix + dt * big_d, d.qfrc_smooth)
     qvel = d.qvel + dt * qacc
+    energy = (
+        ledger.body_energy(d.qvel, mass_matrix, sim.total_mass, d.subtree_com[1, 2]),
+        muscle.tendon_energy(x.s0.l_ce, k.q, x.p),
+        clutch.spring_energy(
+            x.s0.clutch, clutch.unit_lengths(k.q, x.s0.l_ce[:, 0]), clutch.spring_constants(x.p)
+        ),
+    )
+    flows = _flows(x, 0.5 * dt * (d.qvel + qvel), dt * qacc)
     d = d.replace(qacc=qacc, qvel=qvel, qpos=d.qpos + dt * qvel, time=d.time + dt)
-    return x.replace(s=s.replace(data=d, l_ce=a.l_ce, clutch=cl))
+    return x.replace(s=s.replace(data=d, l_ce=a.l_ce, clutch=cl), flows=flows, energy=energy)
+
+
+def _flows(x: Step, dq: jnp.ndarray, dqvel: jnp.ndarray) -> ledger.Flows:
+    """Work of every source over the step: its force as applied (explicit part, plus the implicit
+    damping's correction -c dv) times dq = dt (qvel + qvel_new) / 2.
+
+    With the midpoint velocity the work of the applied forces equals the kinetic energy change of
+    the semi-implicit Euler step exactly (for the mass matrix of the step), so what the books miss
+    is the integrator's treatment of gravity, the bias forces and the configuration's change.
+    """
+    k, a = x.k, x.a
+    dq_leg, dqvel_leg = dq[3:].reshape(2, 3), dqvel[3:].reshape(2, 3)
+    dp, dpv = k.jac @ dq, k.jac @ dqvel  # [4, 2] contact-point displacements, velocity changes
+    f_pt = x.grf - x.ground_damping * dpv  # ground forces as applied
+    stick = x.s.ground.stick
+    mtu = muscle.mtu_joint_torques(a.f_se, k.q) * dq_leg[:, jnp.array([2, 0, 0])]
+    stops = a.limit - a.limit_damping * dqvel_leg
+    pd = a.ankle_pd - (a.damping - a.limit_damping)[:, 2] * dqvel_leg[:, 2]
+    ce = -a.f_ce * (a.l_ce - x.s0.l_ce)
+    return ledger.Flows(
+        mtu=jnp.sum(mtu, axis=0),
+        clutch=jnp.sum(-a.f_cl * (dq_leg @ clutch.ARMS.T), axis=0),
+        stops=jnp.sum(stops * dq_leg),
+        ankle_pd=jnp.sum(pd * dq_leg[:, 2]),
+        ground_normal=jnp.sum(f_pt[:, 1] * dp[:, 1]),
+        ground_friction=jnp.sum(jnp.where(stick, 0.0, f_pt[:, 0] * dp[:, 0])),
+        ground_stiction=jnp.sum(jnp.where(stick, f_pt[:, 0] * dp[:, 0], 0.0)),
+        ce_pos=jnp.sum(jnp.maximum(ce, 0.0), axis=0),
+        ce_neg=jnp.sum(jnp.minimum(ce, 0.0), axis=0),
+        pe=jnp.sum(a.pe_work, axis=0),
+        be=jnp.sum(a.be_work, axis=0),
+    )
 
 
 def account(sim: Simulator, x: Step) -> Step:
@@ -229,7 +279,7 @@ def account(sim: Simulator, x: Step) -> Step:
     steps = m.steps + step_r.astype(m.steps.dtype) + step_l.astype(m.steps.dtype)
     cycles = m.cycles + step_r.astype(m.cycles.dtype)
     last_leg = jnp.where(step_r, 0, jnp.where(step_l, 1, m.last_leg))
-    work_ce = m.work_ce + dt * jnp.sum(muscle.ce_power(a.f_ce, a.v_ce))
+    work_ce = m.work_ce + jnp.sum(x.flows.ce_pos)
     work_pd = m.work_ankle_pd + dt * jnp.sum(jnp.maximum(a.ankle_pd * k.qd[:, 2], 0.0))
     work_lim = m.work_limits + dt * jnp.sum(jnp.abs(a.limit * k.qd))
     t = new.data.time
@@ -247,6 +297,7 @@ def account(sim: Simulator, x: Step) -> Step:
         work_ce=work_ce,
         work_ankle_pd=work_pd,
         work_limits=work_lim,
+        ledger=ledger.post(m.ledger, x.flows, *x.energy),
         fallen=fell & ~done,
         done=done,
         fall_time=jnp.where(fell & ~done, t, jnp.inf),
@@ -284,6 +335,8 @@ def output(x: Step) -> Out:
         grf=x.grf.reshape(2, 2, 2).sum(1),
         com_x=s.data.subtree_com[1, 0],
         node_residual=a.node_residual,
+        hill_residual=a.hill_residual,
+        flows=x.flows,
     )
 
 

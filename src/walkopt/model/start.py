@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from walkopt.model import clutch, contact, control, kinematics, muscle, reference
+from walkopt.model import clutch, contact, control, kinematics, ledger, muscle, reference
 from walkopt.model.body import mjx
 from walkopt.model.kinematics import Geometry
 from walkopt.model.params import Params
@@ -142,6 +142,15 @@ def init(sim: Simulator, p: Params, speed_factor: jnp.ndarray | float = 1.0) -> 
             work_ce=zero,
             work_ankle_pd=zero,
             work_limits=zero,
+            ledger=ledger.init(
+                ledger.body_energy(
+                    d.qvel, mjx.full_m(sim.mx, d), sim.total_mass, d.subtree_com[1, 2]
+                ),
+                muscle.tendon_energy(l_ce, q, p),
+                clutch.spring_energy(
+                    cl, clutch.unit_lengths(q, l_ce[:, 0]), clutch.spring_constants(p)
+                ),
+            ),
             fallen=jnp.array(False),
             done=jnp.array(False),
             fall_time=zero + jnp.inf,

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 from flax import struct
 
-from walkopt.model import body, clutch, contact, control
+from walkopt.model import body, clutch, contact, control, ledger, muscle
 from walkopt.model.body import mjx
 from walkopt.model.kinematics import Geometry
 from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS, GRAVITY
@@ -29,6 +29,7 @@ class SimConfig:
     gait_cycles: int = 10
     time_limit: float = 20.0  # s
     hip_switch_on_hs: bool = False
+    fibre_iterations: int = muscle.FIBRE_ITERATIONS  # Newton steps of the fibre's backward Euler
 
     @property
     def n_steps(self) -> int:
@@ -56,6 +57,11 @@ class Simulator:
         return self.cfg.mass * GRAVITY
 
     @property
+    def total_mass(self) -> float:
+        """Mass of the model's bodies (kg), the cfg.mass up to rounding."""
+        return float(self.mj.body_mass.sum())
+
+    @property
     def hip_height(self) -> float:
         """Standing hip height (m)."""
         return body.standing_hip_height(self.cfg.height)
@@ -73,6 +79,7 @@ class Metrics:
     work_ce: jnp.ndarray  # J, positive CE work of the six muscles
     work_ankle_pd: jnp.ndarray  # J, positive work of the swing ankle PD (not a muscle)
     work_limits: jnp.ndarray  # J, absolute work of the soft joint limits (passive structure)
+    ledger: ledger.Ledger  # the energy books (model/ledger.py)
     fallen: jnp.ndarray  # bool
     done: jnp.ndarray  # bool, completed the gait cycles
     fall_time: jnp.ndarray  # s (inf if not fallen)

@@ -1,6 +1,7 @@
 """The trace format: per-sample signals of one rollout, as written to ``trace.npz``.
 
 `arrays` turns a recorded `sim.Out` into the dictionary; `load` reads one back and checks its keys.
+The `power_*` arrays are the energy ledger's flows (model/ledger.py) of the sampled step, in W.
 Samples run from t = 0 to the end of the rollout; per-leg arrays are [T, 2, ...] with the orders
 of `vocab` (JOINTS, UNITS, MUSCLES, EVENTS).
 """
@@ -11,6 +12,7 @@ import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import jax
 import numpy as np
 
 if TYPE_CHECKING:
@@ -59,7 +61,7 @@ def load(path: str | Path) -> dict[str, np.ndarray]:
 
 def arrays(cfg: SimConfig, out: Out, every: int) -> dict[str, np.ndarray]:
     """A recorded `Out` (one sample every `every` steps) -> the trace dictionary."""
-    o = type(out)(*(np.asarray(x) for x in out))
+    o = type(out)(*(jax.tree.map(np.asarray, x) for x in out))
     n = o.qpos.shape[0]
     dt = cfg.dt * every
     return {
@@ -79,6 +81,8 @@ def arrays(cfg: SimConfig, out: Out, every: int) -> dict[str, np.ndarray]:
         "com_x": o.com_x,
         "hat_pitch": o.qpos[:, 2],
         "node_residual": o.node_residual,
+        "hill_residual": o.hill_residual,
         "mass": np.float64(cfg.mass),
         "height": np.float64(cfg.height),
+        **{f"power_{k}": v / cfg.dt for k, v in vars(o.flows).items()},
     }

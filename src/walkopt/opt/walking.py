@@ -19,16 +19,18 @@ from walkopt import io
 from walkopt.analysis import gait
 from walkopt.config import Config
 from walkopt.model import cost as cost_mod
-from walkopt.model import params, sim, start, trace
+from walkopt.model import ledger, params, sim, start, trace
 from walkopt.model.params import Params
 from walkopt.model.state import SimConfig, Simulator, State
 from walkopt.model.trace import TraceError
+from walkopt.model.vocab import CLUTCHES, MUSCLES
 from walkopt.opt.objective import Objective
 from walkopt.opt.sharding import population_sharding
 
 TRACE_EXTRA_CYCLES = 3  # cycles simulated past the cost horizon in traces (steady-state averages)
 CPU_BATCH_PER_DEVICE = 256  # largest batch per host device run at once (see BatchRunner.run)
 START = {"literature": params.literature, "default": params.defaults}  # named ga.start sets
+ENERGY = "energy/"  # prefix of the ledger's metrics
 TRACE_EVERY = 4  # trace sample every this many steps (2 ms at the default time step)
 
 
@@ -79,7 +81,21 @@ def metrics(
         "cost_of_transport": cost_mod.cost_of_transport(m.work_ce, s.cfg.mass, m.distance),
         "ankle_pd_work_J": m.work_ankle_pd,
         "joint_limit_work_J": m.work_limits,
+        **{f"{ENERGY}{k}": v for k, v in ledger.summary(m.ledger).items()},
     }
+
+
+def energy_table(flat: dict) -> dict:
+    """The `energy/...` metrics of one walker as a nested table: per-unit arrays by unit name."""
+    out = {}
+    for key, value in flat.items():
+        if key.startswith(ENERGY):
+            v = np.asarray(value)
+            names = {3: MUSCLES, 6: CLUTCHES}.get(v.size)
+            out[key[len(ENERGY) :]] = (
+                {n: float(x) for n, x in zip(names, v, strict=True)} if v.ndim else float(v)
+            )
+    return io.jsonable(out)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -223,15 +239,22 @@ def walking_objective(cfg: Config) -> Objective:
         if x.tobytes() not in last:
             st, out = record(jnp.asarray(params.to_physical(x), jnp.float32))
             tr = trace.arrays(long.cfg, out, every)
-            tr["fell"] = np.asarray(st.metrics.fallen)
-            tr["gait_cycles"] = np.asarray(st.metrics.cycles)
+            m = st.metrics
+            end = float(np.where(m.done, m.finish_time, np.where(m.fallen, m.fall_time, np.inf)))
+            n = tr["t"].size
+            keep = n if not np.isfinite(end) else min(n, int(np.ceil(end / float(tr["dt_sample"]))))
+            tr = {k: v[:keep] if np.ndim(v) and len(v) == n else v for k, v in tr.items()}
+            tr["fell"] = np.asarray(m.fallen)
+            tr["gait_cycles"] = np.asarray(m.cycles)
             last.clear()
             last[x.tobytes()] = tr
         return dict(last[x.tobytes()])
 
     def describe(x: np.ndarray) -> dict:
         m = worst_case(runner, params.to_physical(np.clip(x, 0.0, 1.0))[None], factors)
-        out = {k: io.jsonable(v[0]) for k, v in m.items()}
+        first = {k: v[0] for k, v in m.items()}
+        out = {k: io.jsonable(v) for k, v in first.items() if not k.startswith(ENERGY)}
+        out["energy"] = energy_table(first)
         out["mechanical_cost_of_transport"] = out["cost_of_transport"] if out["walked"] else None
         tr = record_trace(x)
         out["trace_fell"], out["trace_gait_cycles"] = bool(tr["fell"]), int(tr["gait_cycles"])

@@ -1,0 +1,88 @@
+"""The energy ledger: every rollout's books close, and no unit delivers energy it did not have.
+
+The body's kinetic + potential energy must change by the work of all sources to <= 1 % of the
+positive CE work (or 1 J); per muscle-tendon unit, the net work delivered to the joints must not
+exceed its fibre's work minus the change of its tendon's (and, for the soleus, the AKP clutch's)
+elastic energy, and passive structure (joint stops, ground) must not deliver net energy, to the
+same tolerance (the step's work is booked at the midpoint velocity, so a unit's books and its
+energy differ by O(dt) terms of either sign; what they catch is energy made by the integration,
+as the tendon chatter of an explicit fibre step made hundreds of joules).
+"""
+
+import json
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from walkopt.model import ledger, params, sim
+from walkopt.model.params import Params
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _random_sets(n: int, seed: int = 0) -> np.ndarray:
+    """n parameter sets uniform in the box; a quarter with every tendon at its upper bound."""
+    x = np.random.default_rng(seed).uniform(0.0, 1.0, (n, params.DIM))
+    for name in ("k_hfl_se", "k_hex_se", "k_achilles"):
+        x[: n // 4, params.INDEX[name]] = 1.0
+    return np.asarray(params.to_physical(x), np.float32)
+
+
+def _books(p: np.ndarray, seconds: float) -> ledger.Ledger:
+    s = sim.build(sim.SimConfig(time_limit=seconds))
+    run = jax.jit(jax.vmap(lambda q: sim.rollout(s, Params.from_vector(q)).metrics))
+    return run(jnp.asarray(np.atleast_2d(p)))
+
+
+def assert_books_close(m) -> None:
+    """The closure conditions on a batch of final metrics."""
+    books = m.ledger
+    ce_pos = np.asarray(jnp.sum(books.work.ce_pos, -1))
+    balance = np.abs(np.asarray(books.balance))
+    assert np.all(balance <= np.maximum(1.0, 0.01 * ce_pos)), (balance, ce_pos)
+    for unit, excess in ledger.unit_closure(books).items():
+        excess = np.asarray(excess)
+        assert np.all(excess <= np.maximum(1.0, 0.01 * ce_pos)), (unit, excess)
+    w = books.work
+    passive = np.asarray(w.stops + w.ground_normal + w.ground_friction + w.ground_stiction)
+    assert np.all(passive <= np.maximum(1.0, 0.01 * ce_pos)), passive
+
+
+def test_books_close_for_the_default_set():
+    assert_books_close(_books(params.defaults(), 14.0))
+
+
+def test_books_close_for_64_random_parameter_sets():
+    m = _books(_random_sets(64), 6.0)
+    assert np.asarray(m.steps).max() >= 1  # they move, so the books have something to close
+    assert_books_close(m)
+
+
+@pytest.mark.parametrize("run", sorted(p.parent.name for p in EXAMPLES.glob("*/best_params.json")))
+def test_books_close_for_every_shipped_walker(run):
+    p = params.load_json(EXAMPLES / run / "best_params.json")
+    m = _books(p, 20.0)
+    assert_books_close(m)
+
+
+def test_the_books_see_what_a_unit_does_by_hand():
+    """A walker's CE positive work is the cost's W+, and the flows add up to their parts."""
+    m = _books(params.defaults(), 2.0)
+    w = m.ledger.work
+    np.testing.assert_allclose(np.asarray(m.work_ce), np.asarray(jnp.sum(w.ce_pos, -1)), rtol=1e-5)
+    total = w.skeleton()
+    parts = (
+        jnp.sum(w.mtu, -1) + jnp.sum(w.clutch, -1) + w.stops + w.ankle_pd
+        + w.ground_normal + w.ground_friction + w.ground_stiction
+    )  # fmt: skip
+    np.testing.assert_allclose(np.asarray(total), np.asarray(parts), rtol=1e-6)
+
+
+def test_examples_state_their_ledger():
+    """Every shipped walker's summary carries its energy books."""
+    for path in EXAMPLES.glob("*/summary.json"):
+        doc = json.loads(path.read_text())
+        assert "energy" in doc, path
