@@ -232,3 +232,35 @@ def animate(trace: Trace, path: str | Path, seconds: float = 10.0, fps: int = 20
         clock.set_text(f"t = {t[frames[k]]:.2f} s")
 
     FuncAnimation(fig, draw, frames=len(frames)).save(str(path), writer=PillowWriter(fps=fps))
+
+
+ENERGY_SOURCES = {  # trace power_* keys -> label; per-unit arrays are summed over their units
+    "power_mtu": "muscle-tendon units",
+    "power_clutch": "clutch units",
+    "power_stops": "joint stops",
+    "power_ankle_pd": "swing ankle PD",
+    "power_ground_normal": "ground, normal",
+    "power_ground_friction": "ground, friction",
+    "power_ground_stiction": "ground, stiction",
+}
+
+
+def plot_energy(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> Figure:
+    """Power into the skeleton by source, and inside the muscles, over the gait cycle (both legs)."""
+    fig, axes = _cycle_figure(2, 1, (7, 6), "power into the skeleton (top) and inside the muscles")
+    for key, label in ENERGY_SOURCES.items():
+        mean, _ = gait.cycle_average(trace, lambda tr, _, k=key: _total(tr[k]), leg, skip, n)
+        axes[0, 0].plot(PCT, mean, label=label)
+    _cycle_axes(axes[0, 0], "power (W)", "where the skeleton's energy comes from (+) and goes (-)")
+    axes[0, 0].legend(fontsize=7, frameon=False, ncol=2)
+    for key, label in (("power_ce_pos", "CE, positive"), ("power_ce_neg", "CE, negative")):
+        mean, _ = gait.cycle_average(trace, lambda tr, _, k=key: _total(tr[k]), leg, skip, n)
+        axes[1, 0].plot(PCT, mean, label=label)
+    _cycle_axes(axes[1, 0], "power (W)", "muscle fibres (all six CEs)")
+    axes[1, 0].legend(fontsize=7, frameon=False)
+    return fig
+
+
+def _total(x: np.ndarray) -> np.ndarray:
+    """Sum over any unit axis: [T, ...] -> [T]."""
+    return np.asarray(x).reshape(len(x), -1).sum(-1)

@@ -14,11 +14,11 @@ from typing import Any
 
 from walkopt import io
 from walkopt.analysis import gait
-from walkopt.analysis.figures import animate, plot_angles_torques, plot_fsm, plot_units
+from walkopt.analysis.figures import animate, plot_angles_torques, plot_energy, plot_fsm, plot_units
 from walkopt.model.trace import load as load_trace
 from walkopt.model.vocab import JOINTS, UNITS
 
-FIGURES = ("fig3_fsm.png", "fig4_angles_torques.png", "fig5_units.png")
+FIGURES = ("fig3_fsm.png", "fig4_angles_torques.png", "fig5_units.png", "fig6_energy.png")
 
 
 class ReportError(ValueError):
@@ -81,6 +81,53 @@ def markdown(result: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def energy_markdown(energy: Mapping[str, Any]) -> str:
+    """The energy ledger of the result's rollout (summary.json "energy") as markdown tables."""
+    num = gait.fmt
+
+    def total(v: Any) -> float:
+        return sum(v.values()) if isinstance(v, Mapping) else v
+
+    rows = [
+        ("muscle-tendon units", "mtu_to_skeleton_J"),
+        ("clutch units", "clutch_to_skeleton_J"),
+        ("joint stops", "stops_J"),
+        ("swing ankle PD", "ankle_pd_J"),
+        ("ground, normal force", "ground_normal_J"),
+        ("ground, sliding friction", "ground_friction_J"),
+        ("ground, stiction", "ground_stiction_J"),
+    ]
+    lines = [
+        "## Energy ledger (the cost's rollout, both legs)",
+        "",
+        "| work on the skeleton by | J |",
+        "|---|---|",
+        *(f"| {label} | {num(total(energy[key]))} |" for label, key in rows),
+        f"| **body kinetic + potential energy change** | {num(energy['body_energy_change_J'])} |",
+        f"| **residual (what the books do not explain)** | {num(energy['residual_J'])} |",
+        "",
+        (
+            "| muscle | CE positive (J) | CE negative (J) | PE (J) | BE (J) "
+            "| tendon energy change (J) | delivered to the skeleton (J) |"
+        ),
+        "|---|---|---|---|---|---|---|",
+    ]
+    for m in energy["ce_positive_J"]:
+        cells = (
+            energy[k][m]
+            for k in (
+                "ce_positive_J",
+                "ce_negative_J",
+                "parallel_elastic_J",
+                "buffer_elastic_J",
+                "tendon_energy_change_J",
+                "mtu_to_skeleton_J",
+            )
+        )
+        lines.append(f"| {m} | " + " | ".join(num(c) for c in cells) + " |")
+    return "\n".join(lines) + "\n\n"
+
+
 def _read_summary(path: Path) -> dict[str, Any]:
     """summary.json as a dict ({} when absent); ReportError when unreadable."""
     if not path.exists():
@@ -105,12 +152,16 @@ def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
     result = gait.summarize(trace, summary)
     out = run_dir / "report" if out is None else Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    for name, plot in zip(FIGURES, (plot_fsm, plot_angles_torques, plot_units), strict=True):
+    plots = (plot_fsm, plot_angles_torques, plot_units, plot_energy)
+    for name, plot in zip(FIGURES, plots, strict=True):
         plot(trace).savefig(out / name, dpi=110)
     animate(trace, out / "gait.gif")
     figures = "\n".join(f"![{name}]({name})" for name in (*FIGURES, "gait.gif"))
-    (out / "report.md").write_text(
-        f"# Gait report: {run_dir.resolve().name}\n\n{markdown(result)}\n\n## Figures\n\n{figures}\n"
+    books = energy_markdown(summary["energy"]) if "energy" in summary else ""
+    io.write_text(
+        out / "report.md",
+        f"# Gait report: {run_dir.resolve().name}\n\n{markdown(result)}\n\n{books}"
+        f"## Figures\n\n{figures}\n",
     )
     io.write_json(out / "agreement.json", result)
     return out
