@@ -289,47 +289,120 @@ def save_json(path: str | Path, physical: np.ndarray) -> None:
     io.write_json(Path(path), doc)
 
 
-def load_json(path: str | Path) -> np.ndarray:
-    """Read a parameter file -> physical vector; names missing from the file keep their default.
+class _Object(dict):
+    """A JSON object that remembers the keys it was given more than once (json's pairs hook)."""
 
-    Accepts the format of `save_json` or a flat {name: value} object. Raises ParamsError with a
-    one-line message naming the problem.
+    repeated: tuple[str, ...] = ()
+
+
+def _object(pairs: list[tuple[str, object]]) -> _Object:
+    obj = _Object(pairs)
+    keys = [k for k, _ in pairs]
+    obj.repeated = tuple(dict.fromkeys(k for i, k in enumerate(keys) if k in keys[:i]))
+    return obj
+
+
+def _short(value: object) -> str:
+    """A value from a file as JSON, on one line and cut short."""
+    text = json.dumps(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+_ENTRY_KEYS = ("name", "unit", "value", "lower", "upper")  # what save_json writes per parameter
+
+
+def load_json(path: str | Path) -> np.ndarray:
+    """Read a parameter file -> physical vector; the file names each of the 19 parameters once.
+
+    Accepts the format of `save_json` (a "parameters" list of {name, unit, value, lower, upper}
+    objects; a unit, if given, must be the parameter's declared unit) or a flat {name: value}
+    object. Raises ParamsError with a one-line message naming the file and the problem: unreadable,
+    not UTF-8, not JSON, a missing, repeated or unknown name, a value that is not a finite number
+    or is out of bounds, a wrong unit.
     """
+    where = f"parameter file {path}"
     try:
-        doc = json.loads(Path(path).read_text())
+        data = Path(path).read_bytes()
     except OSError as e:
-        raise ParamsError(f"cannot read parameter file {path}: {e.strerror}") from None
+        raise ParamsError(f"cannot read {where}: {e.strerror}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ParamsError(f"{where} is not UTF-8 text (byte {e.start})") from None
+    if not text.strip():
+        raise ParamsError(f"{where} is empty")
+    try:
+        doc = json.loads(text, object_pairs_hook=_object)
     except json.JSONDecodeError as e:
-        raise ParamsError(
-            f"parameter file {path} is not valid JSON: {e.msg} (line {e.lineno})"
-        ) from None
-    if isinstance(doc, dict) and "parameters" in doc:
-        entries = doc["parameters"]
-        if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
-            raise ParamsError(f"parameter file {path}: 'parameters' must be a list of objects")
-        try:
-            values = {e["name"]: e["value"] for e in entries}
-        except KeyError as e:
-            raise ParamsError(f"parameter file {path}: an entry lacks {e}") from None
-    elif isinstance(doc, dict):
-        values = doc
-    else:
-        raise ParamsError(f"parameter file {path}: expected a JSON object")
-    out = defaults()
-    for name, value in values.items():
+        raise ParamsError(f"{where} is not valid JSON: {e.msg} (line {e.lineno})") from None
+    except (ValueError, RecursionError) as e:  # an integer too long to read, nesting too deep
+        reason = "nested too deeply" if isinstance(e, RecursionError) else str(e).split(":")[0]
+        raise ParamsError(f"{where} is not valid JSON: {reason}") from None
+    if not isinstance(doc, dict):
+        raise ParamsError(f"{where}: expected a JSON object, got {_short(doc)}")
+
+    def known(name: object, at: str) -> str:
+        if not isinstance(name, str):
+            raise ParamsError(f"{at}: a parameter name must be a string, got {_short(name)}")
         if name not in INDEX:
-            raise ParamsError(f"parameter file {path}: unknown parameter '{name}'")
+            raise ParamsError(f"{at}: unknown parameter {name!r}")
+        return name
+
+    given: list[tuple[str, object, object]] = []  # (name, value, unit or ... if none) in file order
+    if "parameters" in doc:  # the format of save_json
+        extra = [k for k in doc if k not in ("parameters", "normalized")]
+        if doc.repeated:
+            raise ParamsError(f"{where}: key {doc.repeated[0]!r} is given more than once")
+        if extra:
+            raise ParamsError(f"{where}: unknown key {extra[0]!r} next to 'parameters'")
+        entries = doc["parameters"]
+        if not isinstance(entries, list):
+            raise ParamsError(f"{where}: 'parameters' must be a list of objects")
+        for i, entry in enumerate(entries):
+            at = f"{where}: parameters[{i}]"
+            if not isinstance(entry, dict):
+                raise ParamsError(f"{at} must be an object, got {_short(entry)}")
+            if "name" not in entry:
+                raise ParamsError(f"{at} has no 'name'")
+            name = known(entry["name"], at)
+            at = f"{where}: {name!r}"
+            if entry.repeated:
+                raise ParamsError(f"{at}: its entry gives {entry.repeated[0]!r} more than once")
+            unknown = [k for k in entry if k not in _ENTRY_KEYS]
+            if unknown:
+                raise ParamsError(f"{at}: unknown key {unknown[0]!r} in its entry")
+            if "value" not in entry:
+                raise ParamsError(f"{at}: its entry has no 'value'")
+            given.append((name, entry["value"], entry.get("unit", ...)))
+    else:  # a flat {name: value} object
+        if doc.repeated:
+            raise ParamsError(f"{where}: {doc.repeated[0]!r} is given more than once")
+        given = [(known(name, where), value, ...) for name, value in doc.items()]
+
+    out = defaults()
+    seen: set[str] = set()
+    for name, value, unit in given:
+        at = f"{where}: {name!r}"
+        if name in seen:
+            raise ParamsError(f"{at} is given more than once")
+        seen.add(name)
         p = PARAMETERS[INDEX[name]]
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise ParamsError(f"parameter file {path}: '{name}' must be a finite number")
-        if not p.lower <= value <= p.upper:
-            raise ParamsError(
-                f"parameter file {path}: '{name}' = {value} {p.unit} is outside "
-                f"[{p.lower}, {p.upper}]"
-            )
-        out[INDEX[name]] = float(value)
+        if unit is not ... and unit != p.unit:
+            raise ParamsError(f"{at}: unit {_short(unit)} is not its unit {json.dumps(p.unit)}")
+        number = None
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            try:
+                number = float(value)
+            except OverflowError:  # an integer beyond float range
+                number = math.inf
+        if number is None or not math.isfinite(number):
+            raise ParamsError(f"{at} must be a finite number, got {_short(value)}")
+        if not p.lower <= number <= p.upper:
+            raise ParamsError(f"{at} = {_short(value)} {p.unit} is outside [{p.lower}, {p.upper}]")
+        out[INDEX[name]] = number
+    missing = [n for n in NAMES if n not in seen]
+    if missing:
+        raise ParamsError(
+            f"{where}: missing {len(missing)} of the {DIM} parameters: {', '.join(missing)}"
+        )
     return out
