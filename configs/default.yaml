@@ -3,4 +3,4 @@
 #   python -m walkopt.search configs/default.yaml
 problem: walking
 output:
-  dir: runs/default
+  dir: ../runs/default     # relative to this file's folder, as every path in a config

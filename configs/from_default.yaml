@@ -6,4 +6,4 @@ ga:
   generations: 30             # default 50
   start: default              # around the walking default set, not the literature set
 output:
-  dir: runs/from_default
+  dir: ../runs/from_default

@@ -4,4 +4,4 @@ problem: walking
 simulation:
   start_speed_factors: [0.98, 1.0, 1.02]   # each candidate scored by its worst start (3x the rollouts)
 output:
-  dir: runs/robust
+  dir: ../runs/robust

@@ -11,4 +11,4 @@ refine:
   iterations: 2
   samples: 4                  # 9 rollouts a step
 output:
-  dir: runs/smoke
+  dir: ../runs/smoke

@@ -10,7 +10,7 @@ cost:
 ga:
   generations: 40
   mutation_std: 0.03          # in the normalized box
-  start: examples/robust_heel_strike_run/best_params.json   # the robust heel-strike walker
+  start: ../examples/robust_heel_strike_run/best_params.json   # the robust heel-strike walker
   init_std: 0.03              # close around it: most of the first population walks
 output:
-  dir: runs/speed_band
+  dir: ../runs/speed_band

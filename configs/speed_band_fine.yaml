@@ -10,10 +10,10 @@ cost:
 ga:
   generations: 20
   mutation_std: 0.015         # half of stage 1's
-  start: examples/speed_band_run/best_params.json   # stage 1: configs/speed_band.yaml
+  start: ../examples/speed_band_run/best_params.json   # stage 1: configs/speed_band.yaml
   init_std: 0.015             # half of stage 1's: most of the first population walks
   seed: 1                     # a new seed
 refine:
   seed: 1
 output:
-  dir: runs/speed_band_fine
+  dir: ../runs/speed_band_fine

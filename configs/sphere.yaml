@@ -11,6 +11,6 @@ refine:
   iterations: 10
   top_k: 2
 output:
-  dir: runs/sphere
+  dir: ../runs/sphere
 devices:
   count: 1

@@ -35,7 +35,9 @@ def write(tmp_path: Path, text: str) -> Path:
 
 
 def test_default_yaml_is_the_schema_default():
-    assert load_config(ROOT / "configs" / "default.yaml") == Config()
+    cfg = load_config(ROOT / "configs" / "default.yaml")
+    assert cfg.model_copy(update={"output": Config().output}) == Config()
+    assert cfg.output.dir == str(ROOT / "runs" / "default")  # ../runs/default from configs/
 
 
 def test_shipped_configs_load():
@@ -47,12 +49,61 @@ def test_shipped_configs_load():
     assert (sphere.problem, sphere.ga.population, sphere.ga.generations) == ("sphere", 32, 20)
 
 
-def test_every_shipped_config_loads_from_the_repository_root(monkeypatch):
-    monkeypatch.chdir(ROOT)  # a config's paths (ga.start, output.dir): from the working folder
+def test_every_shipped_config_loads_from_any_working_folder(monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)  # a config's paths (ga.start, output.dir): from its own folder
     loaded = {p.stem: load_config(p) for p in sorted((ROOT / "configs").glob("*.yaml"))}
-    assert {"default", "robust", "speed_band", "smoke"} <= set(loaded)
+    assert {"default", "robust", "speed_band", "speed_band_fine", "smoke"} <= set(loaded)
+    for name, cfg in loaded.items():
+        if cfg.ga.start.endswith(".json"):
+            assert Path(cfg.ga.start).is_absolute() and Path(cfg.ga.start).is_file(), name
+            params.load_json(cfg.ga.start)
+        assert Path(cfg.output.dir) == ROOT / "runs" / name, name
     band = loaded["speed_band"]
-    assert band.cost.speed_range_m_s == (1.0, 1.5) and Path(band.ga.start).is_file()
+    assert band.cost.speed_range_m_s == (1.0, 1.5)
+    assert band.ga.start == str(ROOT / "examples" / "robust_heel_strike_run" / "best_params.json")
+
+
+def test_relative_paths_are_read_from_the_config_folder(monkeypatch, tmp_path):
+    folder = tmp_path / "configs"
+    folder.mkdir()
+    params.save_json(tmp_path / "start.json", params.defaults())
+    path = folder / "c.yaml"
+    path.write_text("ga:\n  start: ../start.json\noutput:\n  dir: out/run\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    cfg = load_config(path)
+    assert cfg.ga.start == str(tmp_path / "start.json") and Path(cfg.ga.start).is_file()
+    assert cfg.output.dir == str(folder / "out" / "run")
+    monkeypatch.chdir(tmp_path)
+    assert load_config(Path("configs") / "c.yaml") == cfg  # however the file is named
+    assert load_config(Path("configs") / "c.yaml").fingerprint() == cfg.fingerprint()
+    # parse_config without a folder keeps the paths as given
+    doc = yaml.safe_load(path.read_text())
+    assert parse_config(doc).ga.start == "../start.json"
+    assert parse_config(doc).output.dir == "out/run"
+    # a results folder's config.yaml (resolved, absolute paths) loads anywhere as the same config
+    (elsewhere / "config.yaml").write_text(cfg.to_yaml())
+    again = load_config(elsewhere / "config.yaml")
+    assert again == cfg and again.fingerprint() == cfg.fingerprint()
+
+
+def test_absolute_paths_named_sets_and_defaults_stay(tmp_path):
+    start = tmp_path / "abs.json"
+    cfg = load_config(write(tmp_path, f"ga:\n  start: {start}\noutput:\n  dir: {tmp_path}/o\n"))
+    assert (cfg.ga.start, cfg.output.dir) == (str(start), str(tmp_path / "o"))
+    cfg = load_config(write(tmp_path, "ga:\n  start: default\n"))
+    assert cfg.ga.start == "default"
+    assert cfg.output.dir == "runs/default"  # the built-in default: from the working folder
+
+
+def test_fingerprint_follows_the_resolved_start_file(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for folder in (a, b):
+        folder.mkdir()
+        (folder / "c.yaml").write_text("ga:\n  start: p.json\n")
+    # the same text names two different files: two different runs
+    assert load_config(a / "c.yaml").fingerprint() != load_config(b / "c.yaml").fingerprint()
 
 
 def test_partial_config_fills_defaults(tmp_path):
@@ -62,8 +113,16 @@ def test_partial_config_fills_defaults(tmp_path):
     assert cfg.subject.mass_kg == 81.9
 
 
-def test_empty_file_is_all_defaults(tmp_path):
-    assert load_config(write(tmp_path, "")) == Config()
+@pytest.mark.parametrize("text", ["", "\n\n", "# only a comment\n", "null\n", "~\n", "---\n"])
+def test_empty_file_is_an_error(tmp_path, text):
+    with pytest.raises(ConfigError) as info:
+        load_config(write(tmp_path, text))
+    assert str(info.value) == f"config file {tmp_path / 'c.yaml'} is empty"
+
+
+def test_largest_seed_loads(tmp_path):
+    cfg = load_config(write(tmp_path, f"ga:\n  seed: {2**32 - 1}\nrefine:\n  seed: {2**32 - 1}\n"))
+    assert cfg.ga.seed == cfg.refine.seed == 2**32 - 1
 
 
 def test_exponent_without_dot_is_a_number(tmp_path):
@@ -104,6 +163,13 @@ BAD = [
     ("simulation:\n  timestep_s: 0\n", "simulation.timestep_s: must be > 0.0, got 0"),
     ("subject:\n  height_m: .nan\n", "subject.height_m: Input should be a finite number"),
     ("ga:\n  elite_ratio: 1.0\n", "ga.elite_ratio: must be < 1.0, got 1.0"),
+    (f"ga:\n  seed: {2**70}\n", f"ga.seed: must be < 4294967296, got {2**70}"),
+    (f"ga:\n  seed: {2**32}\n", "ga.seed: must be < 4294967296, got 4294967296"),
+    ("ga:\n  seed: -1\n", "ga.seed: must be >= 0, got -1"),
+    (f"refine:\n  seed: {2**70}\n", f"refine.seed: must be < 4294967296, got {2**70}"),
+    (f"refine:\n  seed: {2**32}\n", "refine.seed: must be < 4294967296, got 4294967296"),
+    ("refine:\n  seed: -3\n", "refine.seed: must be >= 0, got -3"),
+    ("refine:\n  seed: 1.5\n", "refine.seed: expected an integer, got 1.5"),
     (
         "refine:\n  method: sgd\n",
         "refine.method: must be 'adam', 'lbfgs', 'smoothed' or 'none', got 'sgd'",
@@ -162,6 +228,13 @@ def test_cli_exit_2_on_bad_input(capsys, tmp_path):
     assert "required" in one_line_failure(capsys, [])
     absent = write(tmp_path, f"ga:\n  start: {tmp_path / 'no.json'}\n")
     assert "cannot read parameter file" in one_line_failure(capsys, [str(absent)])
+    relative = write(tmp_path, "ga:\n  start: no.json\n")  # from the config's folder, not cwd
+    assert f"cannot read parameter file {tmp_path / 'no.json'}" in one_line_failure(
+        capsys, [str(relative)]
+    )
+    assert "is empty" in one_line_failure(capsys, [str(write(tmp_path, "# nothing\n"))])
+    seed = write(tmp_path, f"refine:\n  seed: {2**70}\n")
+    assert "refine.seed: must be < 4294967296" in one_line_failure(capsys, [str(seed)])
 
 
 # -- property test: whatever the config / parameter file, the CLI runs or exits 2 in one line ------

@@ -22,7 +22,7 @@ ga:
   population: 256
   generations: 20
   mutation_std: 0.015
-  start: examples/speed_band_run/best_params.json
+  start: ../speed_band_run/best_params.json
   init_std: 0.015
   elite_ratio: 0.25
   seed: 1

@@ -22,7 +22,7 @@ ga:
   population: 256
   generations: 40
   mutation_std: 0.03
-  start: examples/robust_heel_strike_run/best_params.json
+  start: ../robust_heel_strike_run/best_params.json
   init_std: 0.03
   elite_ratio: 0.25
   seed: 0

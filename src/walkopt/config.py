@@ -1,8 +1,10 @@
 """Run configuration: YAML -> validated, frozen `Config` (pydantic v2); no jax import here.
 
-Every key is optional and has the default listed in `docs/configuration.md`. `load_config` raises
-`ConfigError` with one line naming the file and the problem (unknown key by dotted path, wrong type,
-out of bounds), so the command line can report bad input without a traceback.
+Every key is optional and has the default listed in `docs/configuration.md`, but a config file
+must hold at least one. `load_config` raises `ConfigError` with one line naming the file and the
+problem (empty file, unknown key by dotted path, wrong type, out of bounds), so the command line can
+report bad input without a traceback. Relative paths in a config file (`ga.start` when it names a
+parameter file, `output.dir`) are read from the config file's folder.
 """
 
 from __future__ import annotations
@@ -92,10 +94,10 @@ class GA(_Section):
     mutation_std: Number = Field(0.05, gt=0.0, le=1.0)
     start: str = "literature"
     """The initial population's center: `literature`, `default` (the walking set) or a parameter
-    file (`best_params.json` of an earlier run, relative to the working folder)."""
+    file (`best_params.json` of an earlier run; in a config file, relative to its folder)."""
     init_std: Number = Field(0.1, ge=0.0, le=1.0)
     elite_ratio: Number = Field(0.25, gt=0.0, lt=1.0)
-    seed: int = Field(0, ge=0, lt=2**32)
+    seed: int = Field(0, ge=0, lt=2**32)  # jax.random.key takes a uint32
 
     @field_validator("start")
     @classmethod
@@ -141,7 +143,7 @@ class Refine(_Section):
     max_grad_norm: Number = Field(1.0, gt=0.0)
     smoothing_std: Number = Field(0.01, gt=0.0, le=0.5)
     samples: int = Field(16, ge=1, le=4096)
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, lt=2**32)  # jax.random.key takes a uint32
 
 
 class Pick(_Section):
@@ -155,6 +157,7 @@ class Output(_Section):
     """Results folder."""
 
     dir: str = Field("runs/default", min_length=1)
+    """In a config file, relative to its folder; the default, relative to the working folder."""
     overwrite: bool = False
 
 
@@ -231,8 +234,12 @@ def _message(error: dict) -> str:
     return f"{path}: {error['msg']}, got {_short(error['input'])}"
 
 
-def parse_config(doc: Any, source: str = "config") -> Config:
-    """A parsed YAML document -> Config; raises ConfigError (one line, prefixed with `source`)."""
+def parse_config(doc: Any, source: str = "config", folder: str | Path | None = None) -> Config:
+    """A parsed YAML document -> Config; raises ConfigError (one line, prefixed with `source`).
+
+    With `folder`, the relative paths the document gives (`ga.start` when it is a parameter file,
+    `output.dir`) are made absolute from that folder; without it they stay as given.
+    """
     if doc is None:
         doc = {}
     if not isinstance(doc, dict):
@@ -240,13 +247,30 @@ def parse_config(doc: Any, source: str = "config") -> Config:
             f"{source}: expected a mapping at the top level, got {type(doc).__name__}"
         )
     try:
-        return Config.model_validate(doc)
+        cfg = Config.model_validate(doc)
     except ValidationError as e:
         raise ConfigError(f"{source}: {_message(e.errors()[0])}") from None
+    return cfg if folder is None else _paths_from(cfg, Path(folder))
+
+
+def _paths_from(cfg: Config, folder: Path) -> Config:
+    """`cfg` with the paths it was given (not its defaults) absolute, read from `folder`."""
+    update = {}
+    if "start" in cfg.ga.model_fields_set and cfg.ga.start.endswith(".json"):
+        start = str((folder / cfg.ga.start).resolve())
+        update["ga"] = cfg.ga.model_copy(update={"start": start})
+    if "dir" in cfg.output.model_fields_set:
+        out = str((folder / cfg.output.dir).resolve())
+        update["output"] = cfg.output.model_copy(update={"dir": out})
+    return cfg.model_copy(update=update)
 
 
 def load_config(path: str | Path) -> Config:
-    """Read and validate a YAML config file; raises ConfigError with a one-line message."""
+    """Read and validate a YAML config file; raises ConfigError with a one-line message.
+
+    The file's relative paths are read from its folder (see `parse_config`); an empty file (or one
+    holding only comments or null) is an error.
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -265,4 +289,6 @@ def load_config(path: str | Path) -> Config:
         raise ConfigError(f"config file {path} is not valid YAML: {problem}{where}") from None
     except RecursionError:
         raise ConfigError(f"config file {path} is nested too deeply") from None
-    return parse_config(doc, str(path))
+    if doc is None:
+        raise ConfigError(f"config file {path} is empty")
+    return parse_config(doc, str(path), path.parent)
