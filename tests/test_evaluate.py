@@ -1,6 +1,8 @@
 """`python -m walkopt.evaluate`: one rollout's metrics as JSON, a trace file, one-line errors."""
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -79,3 +81,31 @@ def test_wrong_config_key_and_bad_params(tmp_path, capsys):
     garbage.write_text("{not json")
     assert evaluate.main(["--params", str(garbage)]) == 2
     assert "not valid JSON" in capsys.readouterr().err
+
+
+def test_unwritable_trace_is_one_line_error_in_a_subprocess(tmp_path):
+    """Checked before the rollout: exit 2, one stderr line, no traceback, nothing printed."""
+    trace = tmp_path / "absent" / "t.npz"
+    done = subprocess.run(
+        [sys.executable, "-m", "walkopt.evaluate", "--json", "--trace", str(trace)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+    assert done.stderr == (
+        f"walkopt.evaluate: error: cannot write trace {trace}: folder {trace.parent} does not exist\n"
+    )
+
+
+def test_trace_into_a_file_or_onto_a_folder_is_refused(tmp_path, capsys):
+    (tmp_path / "file").write_text("")
+    for trace, needle in [
+        (tmp_path / "file" / "t.npz", f"{tmp_path / 'file'} is not a folder"),
+        (tmp_path, "it is a folder"),
+    ]:
+        assert evaluate.main(["--trace", str(trace)]) == 2
+        out, err = capsys.readouterr()
+        assert out == "" and err.count("\n") == 1 and needle in err and str(trace) in err

@@ -23,7 +23,10 @@ PROG = "walkopt.evaluate"
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = cli.Parser(prog=f"python -m {PROG}", description=__doc__.split("\n")[0])
+    ap = cli.Parser(
+        prog=f"python -m {PROG}",
+        description="One rollout of the walking model: its metrics, and optionally its trace.",
+    )
     ap.add_argument(
         "--config", type=Path, help="YAML config (subject, simulation); default: built-in"
     )
@@ -35,20 +38,36 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _unwritable(path: Path) -> str | None:
+    """Why a file cannot be written at `path` (checked before the rollout), or None."""
+    folder = path.parent
+    if path.is_dir():
+        return "it is a folder"
+    if not folder.exists():
+        return f"folder {folder} does not exist"
+    if not folder.is_dir():
+        return f"{folder} is not a folder"
+    if not os.access(folder, os.W_OK):
+        return f"folder {folder} is not writable"
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit code."""
+    try:
+        args = _parser().parse_args(argv)
+    except cli.UsageError as e:
+        return cli.fail(PROG, str(e))
     from walkopt.model import params  # imports jax; its errors are known before any rollout
 
     try:
-        args = _parser().parse_args(argv)
         cfg = config_mod.load_config(args.config) if args.config else config_mod.parse_config({})
         physical = params.load_json(args.params) if args.params else params.defaults()
-    except (cli.UsageError, config_mod.ConfigError, params.ParamsError) as e:
+    except (config_mod.ConfigError, params.ParamsError) as e:
         return cli.fail(PROG, str(e))
-    if args.trace is not None and not args.trace.parent.is_dir():
-        return cli.fail(PROG, f"cannot write trace: folder {args.trace.parent} does not exist")
-    if args.trace is not None and not os.access(args.trace.parent, os.W_OK):
-        return cli.fail(PROG, f"cannot write trace: folder {args.trace.parent} is not writable")
+    problem = _unwritable(args.trace) if args.trace is not None else None
+    if problem:
+        return cli.fail(PROG, f"cannot write trace {args.trace}: {problem}")
 
     from walkopt.opt import walking
 
