@@ -1,4 +1,5 @@
-"""What every command shares: one-line errors with exit status 2, and argument parsing that says so.
+"""What every command shares: one-line errors with exit status 2, argument parsing that says so,
+and `--version`.
 
 Bad input never gets a traceback: each entry point catches its known errors and reports them here
 as ``PROG: error: MESSAGE`` on one line of stderr.
@@ -7,6 +8,7 @@ as ``PROG: error: MESSAGE`` on one line of stderr.
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import sys
 
 EXIT_USAGE = 2
@@ -16,8 +18,25 @@ class UsageError(Exception):
     """Bad command-line arguments; the message is one line."""
 
 
+def version() -> str:
+    """The installed walkopt version (the source tree's when it is not installed)."""
+    try:
+        return importlib.metadata.version("walkopt")
+    except importlib.metadata.PackageNotFoundError:
+        from walkopt import __version__
+
+        return __version__
+
+
 class Parser(argparse.ArgumentParser):
-    """An argument parser that raises `UsageError` instead of printing the usage and exiting."""
+    """An argument parser that raises `UsageError` instead of printing the usage and exiting, and
+    answers `--version` with `walkopt X.Y.Z`."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.add_argument(
+            "--version", action="version", version=f"walkopt {version()}", help="print the version"
+        )
 
     def error(self, message: str) -> None:
         raise UsageError(message)

@@ -19,7 +19,10 @@ PROG = "walkopt.report"
 
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point; returns the exit status."""
-    parser = cli.Parser(prog=f"python -m {PROG}", description=__doc__.split("\n")[0])
+    parser = cli.Parser(
+        prog=f"python -m {PROG}",
+        description="Figures, animation and report.md of a results folder (into RUN_DIR/report/).",
+    )
     parser.add_argument("run_dir", type=Path, help="results folder holding trace.npz")
     parser.add_argument("--out", type=Path, default=None, help="output folder (RUN_DIR/report)")
     try:
