@@ -52,15 +52,13 @@ def test_shipped_configs_load():
 def test_every_shipped_config_loads_from_any_working_folder(monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)  # a config's paths (ga.start, output.dir): from its own folder
     loaded = {p.stem: load_config(p) for p in sorted((ROOT / "configs").glob("*.yaml"))}
-    assert {"default", "robust", "speed_band", "speed_band_fine", "smoke"} <= set(loaded)
+    assert {"default", "paper", "robust", "smoke"} <= set(loaded)
     for name, cfg in loaded.items():
         if cfg.ga.start.endswith(".json"):
             assert Path(cfg.ga.start).is_absolute() and Path(cfg.ga.start).is_file(), name
             params.load_json(cfg.ga.start)
         assert Path(cfg.output.dir) == ROOT / "runs" / name, name
-    band = loaded["speed_band"]
-    assert band.cost.speed_range_m_s == (1.0, 1.5)
-    assert band.ga.start == str(ROOT / "examples" / "robust_heel_strike_run" / "best_params.json")
+    assert loaded["default"].ga.start == "default" and loaded["paper"].ga.start == "literature"
 
 
 def test_relative_paths_are_read_from_the_config_folder(monkeypatch, tmp_path):

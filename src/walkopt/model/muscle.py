@@ -37,6 +37,7 @@ V_ECC_MAX = 4.2  # fastest CE lengthening, in v_max: ce_velocity(FV_MAX) (see ce
 S_MIN = 0.01  # lower clip of the neural input S (eq. 2)
 RHO = 0.5  # Geyer & Herr 2010 rho (pennation / length factor), see Geometry below
 AFL_FLOOR = 1e-6  # floor of A f_l when dividing by it (see fibre_velocity)
+SOLVED = 1e-2  # |residual| / F_max below which a fibre step counts as solved (its gradient)
 FIBRE_ITERATIONS = 5  # Newton iterations of the backward-Euler fibre step (docs/model.md)
 
 
@@ -354,7 +355,9 @@ def fibre_step(
     velocity one, is solved: with a stiff tendon F_bal is nearly linear in l and Newton lands in
     one step, where the inverse f_v would turn a few newtons into the CE's whole speed range.
 
-    The CE force and velocity returned are the end-of-step values that also set the tendon force
+    The iterations are not differentiated: at the root the gradient is the implicit function
+    theorem's, so `jax.grad` does not run back through them. The CE force and velocity
+    returned are the end-of-step values that also set the tendon force
     and the joint torques, so the CE power and the power delivered to the joints come from the same
     force: the energy books close whatever the number of iterations; `hill_residual` says how well
     eq. 1 itself is solved.
@@ -392,6 +395,16 @@ def fibre_step(
         secant = (lo * g_hi - hi * g_lo) / jnp.where(g_hi < g_lo, g_hi - g_lo, -1.0)
         inside = (dr < 0.0) & (newton > lo) & (newton < hi)
         l = jnp.where(inside, newton, jnp.clip(secant, lo, hi))
+    # the iterations are not differentiated: at a root the gradient is the implicit function
+    # theorem's, dl = -(dg/dtheta) / (dg/dl), added without changing the value; where the step
+    # ended at a bound (the load has no balance) the length moves with l0
+    l = jax.lax.stop_gradient(l)
+    (r, _), (dr, _) = jax.jvp(balance, (l,), (jnp.ones_like(l),))
+    solved = (dr < 0.0) & (jnp.abs(jax.lax.stop_gradient(r)) <= SOLVED * c.f_max)
+    implicit = l - (r - jax.lax.stop_gradient(r)) / jax.lax.stop_gradient(
+        jnp.where(solved, dr, -1.0)
+    )
+    l = jnp.where(solved, implicit, l + (l0 - jax.lax.stop_gradient(l0)))
     r, f_bal = balance(l)
     return FibreStep(l, (l - l0) / dt, f_bal, r)
 

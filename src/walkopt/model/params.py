@@ -12,11 +12,11 @@ Two parameter sets:
   walking (stance knee ~ 4 N*m/rad/kg, Shamaei et al. 2013), and the swing references from Winter's
   angles at heel strike. The GA starts around it (`ga.start`). It takes 1 step and falls at 0.91 s;
   hand tuning (one parameter at a time over 15 of them) reached 3 steps at most.
-- `defaults()`: the shipped walking set, what `walkopt.evaluate` runs and what a parameter file's
-  missing names take. It is the walker of the robust search (`configs/robust.yaml`,
-  `examples/robust_run`) rounded to three significant figures, with k_akp at its literature value
-  (the walker's 1.05e5 changes nothing). It walks the 10 gait cycles from 15 of 21 start speeds in
-  [0.95, 1.05] and takes at least 6 steps from every one (docs/results.md).
+- `defaults()`: the shipped walking set, what `walkopt.evaluate` runs and where the default job
+  starts. It is the most economical walker that the search found on the previous model (the
+  two-stage speed-band search, docs/results.md) rounded to three significant figures. On the
+  energy-true model it walks the 10 gait cycles from all 21 start speeds in [0.95, 1.05], at
+  1.04 m/s with c_mt 0.072 (docs/results.md).
 """
 
 from __future__ import annotations
