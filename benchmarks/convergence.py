@@ -29,7 +29,10 @@ def stance_knee(trace: dict) -> dict[str, float]:
     from walkopt.analysis import gait
 
     knee = gait.joint_curves(trace)["angle_deg"][0][:, 1]
-    return {"peak_loading_deg": float(knee[:26].max()), "min_midstance_deg": float(knee[20:51].min())}
+    return {
+        "peak_loading_deg": float(knee[:26].max()),
+        "min_midstance_deg": float(knee[20:51].min()),
+    }
 
 
 def one(cfg: config.Config, p: np.ndarray) -> dict:

@@ -36,7 +36,11 @@ def write(tmp_path: Path, text: str) -> Path:
 
 def test_default_yaml_is_the_schema_default():
     cfg = load_config(ROOT / "configs" / "default.yaml")
-    assert cfg.model_copy(update={"output": Config().output}) == Config()
+    ga = cfg.ga.model_copy(
+        update={"start": Config().ga.start, "generations": Config().ga.generations}
+    )
+    assert (cfg.ga.start, cfg.ga.generations) == ("default", 30)  # around the walking set
+    assert cfg.model_copy(update={"output": Config().output, "ga": ga}) == Config()
     assert cfg.output.dir == str(ROOT / "runs" / "default")  # ../runs/default from configs/
 
 

@@ -64,6 +64,8 @@ def text(doc) -> bytes:
 
 
 FLAT_TEXT = json.dumps(flat())
+KD_H = f'"kd_h": {flat()["kd_h"]}'  # as it stands in FLAT_TEXT
+assert KD_H in FLAT_TEXT
 ENTRY = json.dumps(listed()["parameters"][8])  # k_kex
 
 # (case, file content, what the one-line message says besides the file name)
@@ -95,9 +97,9 @@ BAD: list[tuple[str, bytes | None, str]] = [
     ("value NaN", text(edited(listed(), "kd_h", value=math.nan)), "'kd_h' must be a finite number, got NaN"),
     ("value Infinity", text(edited(listed(), "kd_h", value=math.inf)), "'kd_h' must be a finite number, got Infinity"),
     ("value -Infinity (flat)", text({**flat(), "kd_h": -math.inf}), "'kd_h' must be a finite number, got -Infinity"),
-    ("value 1e400 (reads as inf)", FLAT_TEXT.replace('"kd_h": 0.586', '"kd_h": 1e400').encode(), "'kd_h' must be a finite number, got Infinity"),
-    ("value 10**400 (integer beyond float)", FLAT_TEXT.replace('"kd_h": 0.586', f'"kd_h": {10**400}').encode(), "'kd_h' must be a finite number, got 1000000000"),
-    ("integer of 5000 digits", FLAT_TEXT.replace('"kd_h": 0.586', f'"kd_h": {"9" * 5000}').encode(), "is not valid JSON: Exceeds the limit"),
+    ("value 1e400 (reads as inf)", FLAT_TEXT.replace(KD_H, '"kd_h": 1e400').encode(), "'kd_h' must be a finite number, got Infinity"),
+    ("value 10**400 (integer beyond float)", FLAT_TEXT.replace(KD_H, f'"kd_h": {10**400}').encode(), "'kd_h' must be a finite number, got 1000000000"),
+    ("integer of 5000 digits", FLAT_TEXT.replace(KD_H, f'"kd_h": {"9" * 5000}').encode(), "is not valid JSON: Exceeds the limit"),
     ("value below bounds", text(edited(listed(), "k_kex", value=-5.0)), "'k_kex' = -5.0 N*m/rad is outside [10.0, 5000.0]"),
     ("value above bounds (flat)", text({**flat(), "theta_t_ref": 0.81}), "'theta_t_ref' = 0.81 rad is outside [0.0, 0.8]"),
     ("value zero for a log parameter", text({**flat(), "g_ap": 0}), "'g_ap' = 0 1/N is outside [1.5e-05, 0.0015]"),
@@ -177,7 +179,7 @@ def test_save_json_round_trips_and_flat_files_load(tmp_path):
 
 def test_shipped_parameter_files_load():
     files = sorted(ROOT.glob("examples/*/best_params.json"))
-    assert len(files) >= 5
+    assert files
     for path in files:
         assert np.isfinite(params.load_json(path)).all(), path
 

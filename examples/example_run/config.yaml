@@ -10,12 +10,15 @@ simulation:
   chunk_s: 0.5
   start_speed_factors:
   - 1.0
+cost:
+  speed_range_m_s: null
+  speed_weight: 1.0
 ga:
   algorithm: GESMR_GA
   population: 256
-  generations: 50
+  generations: 30
   mutation_std: 0.05
-  start: literature
+  start: default
   init_std: 0.1
   elite_ratio: 0.25
   seed: 0
@@ -31,7 +34,7 @@ refine:
 pick:
   candidates: 8
 output:
-  dir: runs/default_pick
+  dir: ../../runs/default
   overwrite: false
 devices:
   count: 0

@@ -94,7 +94,7 @@ def _cycle_figure(
 ) -> tuple[Figure, np.ndarray]:
     """A grid of % gait cycle panels sharing the x axis, labelled on the bottom row."""
     fig = Figure(figsize=figsize, layout="constrained")
-    axes = fig.subplots(nrows, ncols, sharex=True)
+    axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False)
     for ax in axes[-1]:
         ax.set_xlim(0.0, 100.0)
         ax.set_xlabel("gait cycle (%)")
