@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from walkers import add_inputs, read_inputs
 
 from walkopt import config, io
 from walkopt.model import params
@@ -54,16 +55,10 @@ def one(cfg: config.Config, p: np.ndarray) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("files", nargs="+", type=Path, help="parameter files")
-    ap.add_argument("--config", type=Path, help="config (subject, simulation); default built-in")
+    add_inputs(ap)
     ap.add_argument("--json", type=Path, help="also write the results here")
     args = ap.parse_args()
-    try:
-        cfg = config.load_config(args.config) if args.config else config.parse_config({})
-        sets = [params.load_json(f) for f in args.files]
-    except (config.ConfigError, params.ParamsError) as e:
-        print(f"convergence: error: {e}", file=sys.stderr)
-        return 2
+    cfg, sets = read_inputs(args, "convergence")
     dt = cfg.simulation.timestep_s
     half = cfg.model_copy(
         update={"simulation": cfg.simulation.model_copy(update={"timestep_s": dt / 2})}

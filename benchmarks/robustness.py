@@ -20,28 +20,20 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
-from walkopt import config
-from walkopt.model import params
+from walkers import add_inputs, read_inputs
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("files", nargs="+", type=Path, help="parameter files (walkopt.params JSON)")
-    ap.add_argument("--config", type=Path, help="config (subject, simulation); default built-in")
+    add_inputs(ap)
     ap.add_argument("--starts", type=int, default=21, help="start speeds per file (odd: has 1.0)")
     ap.add_argument("--band", type=float, default=0.05, help="start speeds span 1 +/- band")
     ap.add_argument("--json", type=Path, help="also write the results here")
     ap.add_argument(
-        "--stop-stiffness", type=float, help="joint-stop stiffness (N*m/rad; default GH2010 17.2)"
+        "--stop-stiffness", type=float, help="joint-stop stiffness (N*m/rad; default 2292)"
     )
     args = ap.parse_args()
-    try:
-        cfg = config.load_config(args.config) if args.config else config.parse_config({})
-        sets = [params.load_json(f) for f in args.files]
-    except (config.ConfigError, params.ParamsError) as e:
-        print(f"robustness: error: {e}", file=sys.stderr)
-        return 2
+    cfg, sets = read_inputs(args, "robustness")
 
     # imports jax: after the input is known to be good
     from walkopt.model import contact

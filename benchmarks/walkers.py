@@ -1,0 +1,28 @@
+"""What the walker benchmarks share: parameter files and a config read from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from walkopt import config
+from walkopt.model import params
+
+
+def add_inputs(ap: argparse.ArgumentParser) -> None:
+    """The positional parameter files and --config."""
+    ap.add_argument("files", nargs="+", type=Path, help="parameter files (walkopt.params JSON)")
+    ap.add_argument("--config", type=Path, help="config (subject, simulation); default built-in")
+
+
+def read_inputs(args: argparse.Namespace, prog: str) -> tuple[config.Config, list[np.ndarray]]:
+    """The config and parameter sets; bad input exits 2 with one line naming the problem."""
+    try:
+        cfg = config.load_config(args.config) if args.config else config.parse_config({})
+        return cfg, [params.load_json(f) for f in args.files]
+    except (config.ConfigError, params.ParamsError) as e:
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
