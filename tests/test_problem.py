@@ -49,7 +49,7 @@ def _metrics(**kw) -> Metrics:
         "fall_time": np.inf, "finish_time": np.inf,
     }  # fmt: skip
     base.update(kw)
-    books = ledger.init(np.asarray(0.0), np.zeros((2, 3)), np.zeros((2, 6)))
+    books = ledger.init(np.float32(0.0), np.zeros((2, 3), np.float32), np.zeros((2, 6), np.float32))
     return Metrics(**{k: np.asarray(v) for k, v in base.items()}, ledger=books)
 
 
