@@ -174,11 +174,10 @@ def fibre_velocity(
 ) -> tuple[Array, Array]:
     """CE velocity (m/s) and CE force (N) from the force balance f_fibre = F_CE + F_PE - F_BE.
 
-        F_CE = f_fibre - F_PE + F_BE, then v_CE = ce_velocity(F_CE / (A F_max f_l)). ``A f_l`` is kept
-        >= RHO = 0.5  # Geyer & Herr 2010 rho (pennation / length factor), see Geometry below
-    AFL_FLOOR = 1e-6 so the quotient is finite for any input (A >= S_MIN = 0.01 in operation,
-        so the floor acts only when f_l < 1e-4, i.e. |l_CE / l_opt - 1| > 0.81); a saturated quotient
-        is then clipped by ``ce_velocity``. The returned F_CE is the balance value, the force the CE
+    F_CE = f_fibre - F_PE + F_BE, then v_CE = ce_velocity(F_CE / (A F_max f_l)). ``A f_l`` is kept
+    >= AFL_FLOOR = 1e-6 so the quotient is finite for any input (A >= S_MIN = 0.01 in operation,
+    so the floor acts only when f_l < 1e-4, i.e. |l_CE / l_opt - 1| > 0.81); a saturated quotient
+    is then clipped by ``ce_velocity``. The returned F_CE is the balance value, the force the CE
         transmits.
     """
     f_ce = f_fibre - f_pe(l_ce, l_opt, f_max) + f_be(l_ce, l_opt, f_max)

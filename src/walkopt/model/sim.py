@@ -78,7 +78,8 @@ class Actuation(NamedTuple):
     v_ce: jnp.ndarray  # [2, 3] fibre velocity over the step
     f_ce: jnp.ndarray  # [2, 3]
     stim: jnp.ndarray  # [2, 3]
-    node_residual: jnp.ndarray  # [2] Achilles - (soleus fibre + AKP) force balance (N)
+    node_residual: jnp.ndarray  # [2] Achilles - (soleus fibre + AKP) force balance (N): the
+    # soleus's hill_residual, Achilles - AKP - (F_PE - F_BE) - A F_max f_l f_v
     hill_residual: jnp.ndarray  # [2, 3] m/s, how far the fibre step is from solving eq. 1
     f_se: jnp.ndarray  # [2, 3] series-spring tensions (N)
     f_cl: jnp.ndarray  # [2, 6] clutch forces (N or N·m)
@@ -180,12 +181,6 @@ def actuate(sim: Simulator, x: Step) -> Step:
         + lim
         + jnp.zeros((2, 3)).at[:, 2].set(pd)
     )
-    # CE force actually produced at the new length and velocity: the node balance check
-    f_ce_model = act * c.f_max * muscle.f_l(l_ce, c.l_opt) * muscle.f_v(v_eff, c.l_opt, c.v_max)
-    f_fib_model = (
-        f_ce_model + muscle.f_pe(l_ce, c.l_opt, c.f_max) - muscle.f_be(l_ce, c.l_opt, c.f_max)
-    )
-    residual = f_se[:, 0] - (f_fib_model[:, 0] + f_cl[:, 4])
     pd_damping = jnp.where(fsm[:, 0] == 3, cc.kd_ankle, 0.0)
     a = Actuation(
         torque=torque,
@@ -198,7 +193,7 @@ def actuate(sim: Simulator, x: Step) -> Step:
         v_ce=v_eff,
         f_ce=fib.f_ce,
         stim=stim,
-        node_residual=residual,
+        node_residual=fib.hill_residual[:, 0],
         hill_residual=fib.hill_residual,
         f_se=f_se,
         f_cl=f_cl,

@@ -51,13 +51,13 @@ class _Books:
     def wall(self) -> float:
         return self.wall_before + time.perf_counter() - self.started
 
-    def save(self, stage: str, states: list[Any]) -> None:
-        """Checkpoint first, then history.csv."""
+    def save(self, stage: str, plan: tuple[Stage, ...], states: list[Any]) -> None:
+        """Checkpoint (every stage's state so far) first, then history.csv."""
         if not self.writer:
             return
         doc = {
             "stage": stage,
-            "states": states,
+            "states": [s.to_numpy(x) for s, x in zip(plan, states)],
             "history": self.history,
             "wall_s": self.wall(),
             "evaluations": self.evaluations,
@@ -110,7 +110,7 @@ def search(
                 start = plan[i - 1].result(states[i - 1], cfg.pick.candidates) if i else []
                 states.append(stage.init(objective, start))
                 books.evaluations += stage.init_evaluations
-                books.save(stage.name, [s.to_numpy(x) for s, x in zip(plan, states)])
+                books.save(stage.name, plan, states)
             task = display.add_stage(bar, stage.description, *stage.progress(states[i]))
             if i < at:
                 continue
@@ -126,12 +126,12 @@ def search(
                 tick = now
                 books.evaluations += row.pop("evaluations")
                 books.history.append(row)
-                books.save(stage.name, [s.to_numpy(x) for s, x in zip(plan, states)])
+                books.save(stage.name, plan, states)
                 display.show_row(bar, task, stage.progress(states[i])[0], row)
             if not complete:
                 break
     if complete:
-        books.save("done", [s.to_numpy(x) for s, x in zip(plan, states)])
+        books.save("done", plan, states)
     summary = _finish(cfg, objective, plan, states, books, complete)
     return Outcome(complete, run_dir, summary)
 
