@@ -18,6 +18,9 @@ Every figure is the median of --repeats runs after compilation; compile time is 
 - Early termination: one GA generation of random walkers around the literature set (many fall early)
   with `opt.walking.BatchRunner.run` compacting the survivors every chunk vs advancing the full batch.
 - Gradient: `jax.grad` of one rollout's cost of transport (checkpointed steps) vs the forward run.
+- Per-stage profile (P = 1, 16, 256, 1024; --quick: 1 and 256): the time per step of each stage of
+  `sim.step` (sense, ground, gait, actuate, integrate, account), from scans of the step cut after
+  each stage, and the number of instructions in the step's optimized HLO.
 Memory: the increase of the process's peak RSS during a measurement (0 when below an earlier peak)
 and XLA's compiled temporary buffer size.
 
@@ -48,6 +51,8 @@ from walkopt.search import set_device_flags
 POPULATIONS_CPU = (1, 16, 64, 256, 1024)
 POPULATIONS_GPU = (1, 16, 64, 256, 1024, 4096, 16384)
 POPULATIONS_QUICK = (1, 16, 64, 256)
+PROFILE_POPULATIONS, PROFILE_POPULATIONS_QUICK = (1, 16, 256, 1024), (1, 256)
+PROFILE_STEPS = 500
 REFERENCE_POPULATION = 256  # population of the native C comparison and the headline ratio
 SECONDS, SECONDS_QUICK = 14.0, 1.0
 REPEATS, REPEATS_QUICK = 3, 2
@@ -72,6 +77,7 @@ def _parser() -> argparse.ArgumentParser:
     add("--skip-native", action="store_true", help="skip the native MuJoCo C baseline")
     add("--skip-early", action="store_true", help="skip the early-termination measurement")
     add("--skip-grad", action="store_true", help="skip the gradient measurement")
+    add("--skip-profile", action="store_true", help="skip the per-stage profile")
     return parser
 
 
@@ -250,6 +256,70 @@ def bench_gradient(s: Any, p: Any, repeats: int) -> dict[str, Any]:
     }
 
 
+def bench_stages(s: Any, p: Any, population: int, n_steps: int, repeats: int) -> dict[str, Any]:
+    """Time per step of each stage: scans of the step cut after each stage, the differences.
+
+    The cut step sums every signal its stages produced into a scalar carried to the next step (and
+    added, times 0, to the state), so XLA can neither drop a stage's work nor hoist it out of the
+    loop. The cut after the last stage is the full step (with that sum: a few per cent more than
+    the rollout figures). HLO ops: instructions of one step's optimized HLO, fusions' insides too.
+    """
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from walkopt.model import params, sim, start
+    from walkopt.opt.sharding import population_sharding
+
+    def cut_run(q: jax.Array, k: int) -> jax.Array:
+        pp = params.Params.from_vector(q)
+
+        def body(c: tuple, _: None) -> tuple:
+            st, acc = c
+            st = st.replace(data=st.data.replace(qpos=st.data.qpos + 0.0 * acc))
+            x = sim.Step(s0=st, s=st, p=pp)
+            for stage in sim.STAGES[:k]:
+                x = stage(s, x)
+            leaves = jax.tree.leaves((x.s, x.k, x.grf, x.events, x.a, x.flows, x.energy))
+            total = sum(jnp.sum(jnp.where(jnp.isfinite(v), v, 0.0)) for v in leaves)
+            return (x.s, acc + total), None
+
+        (_, acc), _ = jax.lax.scan(body, (start.init(s, pp), 0.0), None, length=n_steps)
+        return acc
+
+    batch = jnp.asarray(np.tile(np.asarray(p, np.float32), (population, 1)))
+    sharding = population_sharding(population)
+    if sharding is not None:
+        batch = jax.device_put(batch, sharding)
+    per_step = []
+    for k in range(1, len(sim.STAGES) + 1):
+        compiled, _, _ = compile_timed(jax.vmap(lambda q, k=k: cut_run(q, k)), batch)
+        per_step.append(median_time(lambda c=compiled: c(batch), repeats) / n_steps)
+    states = jax.jit(jax.vmap(lambda q: start.init(s, params.Params.from_vector(q))))(batch)
+    one_step = jax.vmap(lambda st, q: sim.step(s, st, params.Params.from_vector(q))[0])
+    ops = _hlo_ops(jax.jit(one_step), states, batch)
+    stages = {
+        stage.__name__: (per_step[i] - (per_step[i - 1] if i else 0.0)) * 1e6
+        for i, stage in enumerate(sim.STAGES)
+    }
+    return {
+        "population": population,
+        "n_steps": n_steps,
+        "step_us": per_step[-1] * 1e6,
+        "walker_step_us": per_step[-1] * 1e6 / population,
+        "stage_us": stages,
+        "hlo_ops_per_step": ops,
+    }
+
+
+def _hlo_ops(fn: Any, *example: Any) -> int:
+    """Instructions in the optimized HLO of fn at `example` (all computations)."""
+    text = fn.lower(*example).compile().as_text()
+    return sum(
+        1 for line in text.splitlines() if " = " in line and not line.lstrip().startswith("ROOT")
+    )
+
+
 def one_device_sweep(args: argparse.Namespace, populations: list[int], gpu: bool) -> list[dict]:
     """The population sweep re-run in a subprocess that has a single device."""
     env = dict(os.environ, XLA_FLAGS=DEVICE_FLAG.sub("", os.environ.get("XLA_FLAGS", "")).strip())
@@ -260,7 +330,13 @@ def one_device_sweep(args: argparse.Namespace, populations: list[int], gpu: bool
         cmd = [sys.executable, str(Path(__file__).resolve()), "--devices", "1", "--json", str(path)]
         cmd += ["--populations", *map(str, populations)]
         cmd += ["--seconds", str(args.seconds), "--repeats", str(args.repeats)]
-        cmd += ["--no-device-sweep", "--skip-native", "--skip-early", "--skip-grad"]
+        cmd += [
+            "--no-device-sweep",
+            "--skip-native",
+            "--skip-early",
+            "--skip-grad",
+            "--skip-profile",
+        ]
         cmd += ["--params", args.params] if args.params else []
         done = subprocess.run(cmd, check=False, env=env, capture_output=True, text=True)
         if done.returncode:
@@ -316,6 +392,16 @@ def report(doc: dict[str, Any]) -> None:
             f"({e['speedup']:.2f}x; first runs with compilation {e['compact_first_s']:.1f} / "
             f"{e['no_compact_first_s']:.1f} s)"
         )
+    if doc["profile"]:
+        names = list(doc["profile"][0]["stage_us"])
+        print("\n| population | " + " | ".join(names) + " | step µs | per walker µs | HLO ops |")
+        print("|---" * (len(names) + 4) + "|")
+        for r in doc["profile"]:
+            cells = " | ".join(f"{r['stage_us'][n]:.0f}" for n in names)
+            print(
+                f"| {r['population']} | {cells} | {r['step_us']:.0f} | "
+                f"{r['walker_step_us']:.2f} | {r['hlo_ops_per_step']} |"
+            )
     g = doc["gradient"]
     if g:
         print(
@@ -354,6 +440,11 @@ def main() -> None:
         center = np.asarray(params.to_normalized(p))
         early = bench_early(s, center, args.early_population, args.repeats)
     gradient = None if args.skip_grad else bench_gradient(s, p, args.repeats)
+    profile = []
+    if not args.skip_profile:
+        sizes = PROFILE_POPULATIONS_QUICK if args.quick else PROFILE_POPULATIONS
+        steps = min(PROFILE_STEPS, s.cfg.n_steps)
+        profile = [bench_stages(s, p, P, steps, args.repeats) for P in sizes]
     one_device: list[dict] = []
     if not args.no_device_sweep:
         swept = [reference] if args.quick else populations
@@ -376,6 +467,7 @@ def main() -> None:
         "one_device": one_device,
         "early_termination": early,
         "gradient": gradient,
+        "profile": profile,
     }
     report(doc)
     if args.json:

@@ -4,12 +4,12 @@
 
 Each stage is `f(sim, x) -> x` on a `Step`: the state at the start of the step (`s0`), the state
 being advanced (`s`), the parameters and the signals the stages hand on (kinematics, ground
-forces, events, actuation). Physics runs in MuJoCo MJX (`mjx.forward` for mass matrix, bias forces
+forces, events, actuation). Physics runs in MuJoCo MJX (`model.dynamics`: mass matrix, bias forces
 and accelerations); all actuation and the ground are applied generalized forces (`qfrc_applied`).
 The contact and soft-limit dampers are stiff, so their velocity terms are integrated implicitly:
 the step solves (M + dt D) qacc = qfrc_smooth, with D = sum J^T c J the damping of the ground
 points and limits, then advances qvel += dt qacc, qpos += dt qvel (MuJoCo's semi-implicit Euler;
-with D = 0 it is exactly `mjx.step`). Muscle fibre lengths use a linearly implicit Euler step for
+with D = 0 it is exactly `mjx.step`). Muscle fibre lengths take a backward-Euler step for
 the same reason.
 
 A rollout is one `lax.scan` of fixed length. A walker that falls (hip too low, HAT pitch out of
@@ -26,7 +26,17 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from walkopt.model import body, clutch, contact, control, kinematics, ledger, muscle, start
+from walkopt.model import (
+    body,
+    clutch,
+    contact,
+    control,
+    dynamics,
+    kinematics,
+    ledger,
+    muscle,
+    start,
+)
 from walkopt.model.body import mjx
 from walkopt.model.params import Params
 from walkopt.model.state import SimConfig, Simulator, State
@@ -213,21 +223,18 @@ def integrate(sim: Simulator, x: Step) -> Step:
     dt, k, a, s = sim.cfg.dt, x.k, x.a, x.s
     cl = clutch.clutch_update(s.clutch, clutch.unit_lengths(k.q, x.s0.l_ce[:, 0]), x.engage)
     qfrc = jnp.einsum("pci,pc->i", k.jac, x.grf).at[3:].add(a.torque.reshape(-1))
-    d = mjx.forward(sim.mx, s.data.replace(qfrc_applied=qfrc))
-    mass_matrix = mjx.full_m(sim.mx, d)
     big_d = jnp.einsum("pci,pc,pcj->ij", k.jac, x.ground_damping, k.jac)
     big_d = big_d.at[3:, 3:].add(jnp.diag(a.damping.reshape(-1)))
-    qacc = jnp.linalg.solve(mass_matrix + dt * big_d, d.qfrc_smooth)
-    qvel = d.qvel + dt * qacc
+    d0 = s.data
+    d, mass_matrix, qacc = dynamics.euler(sim.mx, d0, qfrc, big_d, dt)
     energy = (
-        ledger.body_energy(d.qvel, mass_matrix, sim.total_mass, d.subtree_com[1, 2]),
+        ledger.body_energy(d0.qvel, mass_matrix, sim.total_mass, d.subtree_com[1, 2]),
         muscle.tendon_energy(x.s0.l_ce, k.q, x.p),
         clutch.spring_energy(
             x.s0.clutch, clutch.unit_lengths(k.q, x.s0.l_ce[:, 0]), clutch.spring_constants(x.p)
         ),
     )
-    flows = _flows(x, 0.5 * dt * (d.qvel + qvel), dt * qacc)
-    d = d.replace(qacc=qacc, qvel=qvel, qpos=d.qpos + dt * qvel, time=d.time + dt)
+    flows = _flows(x, 0.5 * dt * (d0.qvel + d.qvel), dt * qacc)
     return x.replace(s=s.replace(data=d, l_ce=a.l_ce, clutch=cl), flows=flows, energy=energy)
 
 

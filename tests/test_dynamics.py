@@ -1,0 +1,73 @@
+"""The step's rigid-body update (`model.dynamics.euler`) against MuJoCo C as the oracle."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+from walkopt.model import body, dynamics
+from walkopt.model.body import mjx
+
+STEPS = 200
+QPOS0 = np.array([0.0, 0.01, 0.1, 0.3, 0.2, -0.1, -0.2, 0.1, 0.05])
+QVEL0 = np.array([1.2, -0.1, 0.3, 1.0, -2.0, 0.5, -1.0, 1.5, -0.5])
+
+
+def _forces(model: mujoco.MjModel) -> np.ndarray:
+    """Smooth applied generalized forces [STEPS, 9] that move every joint."""
+    t = np.arange(STEPS)[:, None] * model.opt.timestep
+    amp = np.array([20.0, 30.0, 10.0, 30.0, 20.0, 10.0, 40.0, 15.0, 50.0])
+    return amp * np.sin(2 * np.pi * np.linspace(2.0, 6.0, 9) * t + np.arange(9))
+
+
+@pytest.mark.parametrize("damped", [False, True])
+def test_euler_step_matches_mujoco_c(damped: bool) -> None:
+    """200 steps: D = 0 against mj_step (Euler); a diagonal D against mj_step with that joint
+    damping: MuJoCo's Euler integrator applies its force -D qvel and treats it implicitly,
+    (M + dt D) qacc = f - c - D qvel, which is `euler` with D and the force f - D qvel."""
+    model = body.mj_model()
+    damping = np.linspace(5.0, 60.0, 9) if damped else np.zeros(9)
+    qfrc = _forces(model)
+    oracle = body.mj_model()
+    oracle.dof_damping[:] = damping
+    data = mujoco.MjData(oracle)
+    data.qpos[:], data.qvel[:] = QPOS0, QVEL0
+    ref = np.empty((STEPS, 2, 9))
+    for k in range(STEPS):
+        data.qfrc_applied[:] = qfrc[k]
+        mujoco.mj_step(oracle, data)
+        ref[k] = data.qpos, data.qvel
+
+    mx = mjx.put_model(model)  # no damping in the model: D enters the step only
+    d0 = mjx.make_data(mx).replace(qpos=jnp.asarray(QPOS0), qvel=jnp.asarray(QVEL0))
+    big_d = jnp.diag(jnp.asarray(damping, jnp.float32))
+
+    @jax.jit
+    def rollout(d: mjx.Data, forces: jax.Array) -> jax.Array:
+        def step(d: mjx.Data, f: jax.Array) -> tuple[mjx.Data, jax.Array]:
+            d = dynamics.euler(mx, d, f - big_d @ d.qvel, big_d, model.opt.timestep)[0]
+            return d, jnp.stack([d.qpos, d.qvel])
+
+        return jax.lax.scan(step, d, forces)[1]
+
+    out = np.asarray(rollout(d0, jnp.asarray(qfrc, jnp.float32)))
+    assert np.abs(ref[-1, 0] - QPOS0).max() > 0.1  # the model actually moved
+    np.testing.assert_allclose(out[:, 0], ref[:, 0], atol=1e-4, rtol=0)
+    np.testing.assert_allclose(out[:, 1], ref[:, 1], atol=2e-3, rtol=0)
+
+
+def test_smooth_gives_mass_matrix_bias_and_com_of_mujoco_c() -> None:
+    """The mass matrix, bias forces and the whole-body centre of mass at a moving pose."""
+    model = body.mj_model()
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = QPOS0, QVEL0
+    mujoco.mj_forward(model, data)
+    full = np.zeros((9, 9))
+    mujoco.mj_fullM(model, data, full)
+    mx = mjx.put_model(model)
+    d = mjx.make_data(mx).replace(qpos=jnp.asarray(QPOS0), qvel=jnp.asarray(QVEL0))
+    d = jax.jit(dynamics.smooth)(mx, d)
+    np.testing.assert_allclose(np.asarray(mjx.full_m(mx, d)), full, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(np.asarray(d.qfrc_bias), data.qfrc_bias, rtol=1e-4, atol=1e-3)
+    np.testing.assert_allclose(np.asarray(d.subtree_com[1]), data.subtree_com[1], atol=1e-6)
