@@ -259,9 +259,9 @@ def bench_gradient(s: Any, p: Any, repeats: int) -> dict[str, Any]:
 def bench_stages(s: Any, p: Any, population: int, n_steps: int, repeats: int) -> dict[str, Any]:
     """Time per step of each stage: scans of the step cut after each stage, the differences.
 
-    The cut step sums every signal its stages produced into a scalar carried to the next step (and
-    added, times 0, to the state), so XLA can neither drop a stage's work nor hoist it out of the
-    loop. The cut after the last stage is the full step (with that sum: a few per cent more than
+    The cut step sums every signal its stages handed on (not the state, whose unused fields XLA
+    drops from the loop as in a rollout) into a scalar carried to the next step and added, times
+    0, to the state, so XLA can neither drop a stage's work nor hoist it out of the loop. The cut after the last stage is the full step (with that sum: a few per cent more than
     the rollout figures). HLO ops: instructions of one step's optimized HLO, fusions' insides too.
     """
     import jax
@@ -280,7 +280,8 @@ def bench_stages(s: Any, p: Any, population: int, n_steps: int, repeats: int) ->
             x = sim.Step(s0=st, s=st, p=pp)
             for stage in sim.STAGES[:k]:
                 x = stage(s, x)
-            leaves = jax.tree.leaves((x.s, x.k, x.grf, x.events, x.a, x.flows, x.energy))
+            signals = (x.k, x.grf, x.ground_damping, x.events, x.engage, x.a, x.flows, x.energy)
+            leaves = jax.tree.leaves(signals)
             total = sum(jnp.sum(jnp.where(jnp.isfinite(v), v, 0.0)) for v in leaves)
             return (x.s, acc + total), None
 

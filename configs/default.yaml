@@ -1,10 +1,27 @@
-# The main job: the Endo & Herr walking model, 19 parameters, GA then gradient refinement, started
-# around the walking default parameter set (params.defaults()), so the GA spends its generations
-# on economy. Every key left out has its built-in default (docs/configuration.md).
+# The main job: a staged search for a robust, economical walker at human walking speed, around the
+# walking default parameter set (params.defaults()). Every key left out has its built-in default
+# (docs/configuration.md); the results and their history are in docs/results.md.
 #   python -m walkopt.search configs/default.yaml
 problem: walking
 ga:
-  generations: 30             # default 50
   start: default              # around the walking default set, not the literature set
+  population: 128
+  init_std: 0.01              # the walking island is narrow: at 0.01 about 60 % of the start
+                              # set's neighbours walk 10 cycles, at 0.04 about 10 %
+  mutation_std: 0.01          # the initial mutation std (GESMR adapts it per group)
+cost:
+  speed_range_m_s: [1.1, 1.4] # human walking speeds: 1 per m/s outside the band is added to c_mt
+stages:
+  - name: speed               # to human speed and economy, from the nominal start
+    ga:
+      generations: 24
+  - name: robust              # the same cost from the worst of three start speeds
+    simulation:
+      start_speed_factors: [0.95, 1.0, 1.05]
+    ga:
+      generations: 10
+      init_std: 0.005
+refine:
+  method: none                # docs/results.md: what the refinement gains per rollout
 output:
   dir: ../runs/default        # relative to this file's folder, as every path in a config

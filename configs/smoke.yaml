@@ -1,4 +1,5 @@
-# Quick end-to-end check of the walking pipeline (well under a minute).
+# Quick end-to-end check of the walking pipeline (about a minute): two short GA stages (the second
+# around the first's best, with a speed band in its cost), two refinement steps, the final pick.
 #   python -m walkopt.search configs/smoke.yaml
 problem: walking
 simulation:
@@ -7,8 +8,18 @@ simulation:
 ga:
   population: 8
   generations: 2
+stages:
+  - name: walk
+  - name: speed
+    cost:
+      speed_range_m_s: [1.1, 1.4]
+    ga:
+      generations: 1
+      init_std: 0.05
 refine:
   iterations: 2
   samples: 4                  # 9 rollouts a step
+pick:
+  candidates: 2               # each walker is also re-run at half the time step
 output:
   dir: ../runs/smoke

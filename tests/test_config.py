@@ -34,19 +34,22 @@ def write(tmp_path: Path, text: str) -> Path:
     return path
 
 
-def test_default_yaml_is_the_schema_default():
+def test_default_yaml_is_the_staged_search():
     cfg = load_config(ROOT / "configs" / "default.yaml")
-    ga = cfg.ga.model_copy(
-        update={"start": Config().ga.start, "generations": Config().ga.generations}
-    )
-    assert (cfg.ga.start, cfg.ga.generations) == ("default", 30)  # around the walking set
-    assert cfg.model_copy(update={"output": Config().output, "ga": ga}) == Config()
+    stages = cfg.stage_configs()
+    assert [name for name, _ in stages] == ["speed", "robust"]
+    first, last = stages[0][1], stages[-1][1]
+    assert first.ga.start == last.ga.start == "default"  # around the walking set
+    assert first.simulation.start_speed_factors == (1.0,)
+    assert len(last.simulation.start_speed_factors) == 3  # robust: the worst of three starts
+    assert first.cost == last.cost and first.cost.speed_range_m_s == (1.1, 1.4)
     assert cfg.output.dir == str(ROOT / "runs" / "default")  # ../runs/default from configs/
 
 
 def test_shipped_configs_load():
     smoke = load_config(ROOT / "configs" / "smoke.yaml")
     assert (smoke.problem, smoke.ga.population, smoke.ga.generations) == ("walking", 8, 2)
+    assert [name for name, _ in smoke.stage_configs()] == ["walk", "speed"]
     assert (smoke.refine.iterations, smoke.simulation.time_limit_s) == (2, 3.0)
     assert smoke.simulation.gait_cycles == 1
     sphere = load_config(ROOT / "configs" / "sphere.yaml")
@@ -189,7 +192,7 @@ BAD = [
     ("ga:\n  population: [1, 2\n", "is not valid YAML"),
     (
         "ga:\n  population: 8\nrefine:\n  top_k: 9\n",
-        "refine.top_k: must be <= ga.population (8), got 9",
+        "refine.top_k: must be <= ga.population of the last stage (8), got 9",
     ),
 ]
 

@@ -9,15 +9,10 @@ import pytest
 
 from walkopt import config
 from walkopt.model import params
-from walkopt.opt import walking
+from walkopt.opt import convergence, walking
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 RUNS = sorted(p.parent.name for p in EXAMPLES.glob("*_run/best_params.json"))
-TABLE1 = ("speed", "stride_time", "step_length", "mechanical_cost_of_transport")
-
-
-def _describe(cfg: config.Config, p: np.ndarray) -> dict:
-    return walking.walking_objective(cfg).describe(np.asarray(params.to_normalized(p), np.float32))
 
 
 KNOWN = {  # measured misses (docs/results.md), strict: a fix shows up as a failure to remove this
@@ -35,24 +30,20 @@ KNOWN = {  # measured misses (docs/results.md), strict: a fix shows up as a fail
 )
 def test_halving_the_time_step_keeps_the_gait(run):
     cfg = config.load_config(EXAMPLES / run / "config.yaml")
-    sim_cfg = cfg.simulation
-    half = cfg.model_copy(
-        update={"simulation": sim_cfg.model_copy(update={"timestep_s": sim_cfg.timestep_s / 2})}
-    )
-    p = params.load_json(EXAMPLES / run / "best_params.json")
-    _assert_converged(cfg, half, p)
+    _assert_converged(cfg, params.load_json(EXAMPLES / run / "best_params.json"))
 
 
 @pytest.mark.slow
 def test_halving_the_time_step_keeps_the_default_sets_gait():
-    cfg = config.parse_config({"problem": "walking"})
-    half = config.parse_config({"problem": "walking", "simulation": {"timestep_s": 0.00025}})
-    _assert_converged(cfg, half, params.defaults())
+    _assert_converged(config.parse_config({"problem": "walking"}), params.defaults())
 
 
-def _assert_converged(cfg: config.Config, half: config.Config, p: np.ndarray) -> None:
-    a, b = _describe(cfg, p), _describe(half, p)
+def _assert_converged(cfg: config.Config, p: np.ndarray) -> None:
+    """The final pick's check, and the ledger residual does not grow."""
+    check = walking.walking_objective(cfg).check(np.asarray(params.to_normalized(p), np.float32))
+    a, b = check["dt"], check["dt/2"]
     assert a["walked"] and b["walked"], (a["steps"], b["steps"])
-    for key in TABLE1:
+    for key in convergence.TABLE1:
         assert b[key] == pytest.approx(a[key], rel=0.02), key
-    assert abs(b["energy"]["residual_J"]) <= abs(a["energy"]["residual_J"]) + 0.5
+    assert check["converged"]
+    assert abs(b["residual_J"]) <= abs(a["residual_J"]) + 0.5

@@ -41,3 +41,28 @@ def test_when_none_walks_the_cheapest_is_kept_and_the_limit_holds():
     chosen = pick.pick(evaluate, _candidates(0.2, 0.1, 0.3, 0.1), limit=2)
     assert chosen.candidate.label == "c0.1" and not chosen.walked
     assert calls == [0.1, 0.2]
+
+
+def test_a_walker_that_fails_the_check_gives_way_to_one_that_passes():
+    calls: list[float] = []
+    evaluate = _evaluate_with({0.1: True, 0.2: False, 0.3: True}, calls)
+    checked: list[float] = []
+
+    def check(x):  # 0.1 walks but changes its gait at half the time step; 0.3 converges
+        checked.append(round(float(x[0]), 6))
+        return {"converged": round(float(x[0]), 6) == 0.3, "change": {}}
+
+    chosen = pick.pick(evaluate, _candidates(0.1, 0.2, 0.3), limit=8, check=check)
+    assert chosen.candidate.label == "c0.3" and chosen.walked and chosen.check["converged"]
+    assert checked == [0.1, 0.3]  # only walkers are checked
+    assert [t.get("converged") for t in chosen.tried] == [False, None, True]
+
+
+def test_when_no_walker_passes_the_check_the_first_walker_is_kept():
+    evaluate = _evaluate_with({0.1: False, 0.2: True, 0.3: True}, [])
+    chosen = pick.pick(
+        evaluate, _candidates(0.1, 0.2, 0.3), limit=8, check=lambda x: {"converged": False}
+    )
+    assert chosen.candidate.label == "c0.2" and chosen.walked
+    assert chosen.check == {"converged": False}
+    assert len(chosen.tried) == 3

@@ -19,7 +19,7 @@ def _spread(n: int, seed: int = 0) -> np.ndarray:
 
 def test_compaction_gives_the_same_metrics_as_the_full_batch(monkeypatch):
     s = sim.build(sim.SimConfig(time_limit=1.0))
-    runner = problem.BatchRunner(s, chunk_steps=500)
+    runner = problem.BatchRunner(s, chunk_steps=500, min_bucket=2)
     p = _spread(6)
     _, compact = runner.run(p, compact=True)
     _, full = runner.run(p, compact=False)
@@ -31,7 +31,7 @@ def test_compaction_gives_the_same_metrics_as_the_full_batch(monkeypatch):
     # compaction compiles once per bucket size, not once per count of walkers still going
     _, other = runner.run(_spread(6, seed=1))
     live_counts = {int((~m["fell"]).sum()) for m in (compact, other)} | {6}
-    buckets = {runner.bucket(n) for n in range(1, 7)}
+    buckets = {runner.bucket(n, 6) for n in range(1, 7)}
     assert len(live_counts) > 1 and runner._scatter._cache_size() <= len(buckets)
     # a population above the per-device batch limit runs as consecutive batches of the limit
     limit = jax.device_count()

@@ -24,6 +24,11 @@ CONFIG = {
     "refine": {"method": "adam", "iterations": 5, "top_k": 2, "learning_rate": 0.05},
     "devices": {"count": 1},
 }
+STAGED = {  # two GA stages (the second around the first's best) and the refinement
+    **CONFIG,
+    "ga": {**CONFIG["ga"], "generations": 100},
+    "stages": [{"name": "wide"}, {"name": "narrow", "ga": {"mutation_std": 0.01, "seed": 7}}],
+}
 DETERMINISTIC = ("stage", "iteration", "best_cost", "median_cost", "frac_walked", "cost",
                  "grad_norm", "accepted")  # fmt: skip
 
@@ -32,6 +37,7 @@ DETERMINISTIC = ("stage", "iteration", "best_cost", "median_cost", "frac_walked"
 def workdir(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("resume")
     (path / "c.yaml").write_text(yaml.safe_dump(CONFIG))
+    (path / "staged.yaml").write_text(yaml.safe_dump(STAGED))
     return path
 
 
@@ -39,9 +45,9 @@ def env(workdir: Path) -> dict:
     return {**os.environ, "WALKOPT_CACHE_DIR": str(workdir / "jax-cache")}
 
 
-def start(workdir: Path, out: Path, *extra: str) -> subprocess.Popen:
+def start(workdir: Path, out: Path, *extra: str, config: str = "c.yaml") -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "walkopt.search", str(workdir / "c.yaml"), "--quiet", *extra]
+        [sys.executable, "-m", "walkopt.search", str(workdir / config), "--quiet", *extra]
         + ([] if "--resume" in extra else ["--out", str(out)]),
         env=env(workdir),
         stdout=subprocess.PIPE,
@@ -63,18 +69,20 @@ def uninterrupted(workdir) -> Path:
     return out
 
 
-def checkpoint(out: Path) -> dict | None:
-    fingerprint = load_config(out.parent / "c.yaml").fingerprint()
+def checkpoint(out: Path, config: str = "c.yaml") -> dict | None:
+    fingerprint = load_config(out.parent / config).fingerprint()
     try:
         return runs.load_checkpoint(out / "checkpoint.pkl", fingerprint)
     except runs.RunError:
         return None
 
 
-def wait_for_generation(proc: subprocess.Popen, out: Path, generations: int) -> None:
+def wait_for_generation(
+    proc: subprocess.Popen, out: Path, generations: int, config: str = "c.yaml"
+) -> None:
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
-        doc = checkpoint(out)
+        doc = checkpoint(out, config)
         if doc is not None and len(doc["history"]) >= generations:
             assert proc.poll() is None, "the run finished before it could be interrupted"
             return
@@ -113,6 +121,31 @@ def test_sigkill_then_resume_matches_uninterrupted_run(workdir, uninterrupted):
     ).read_text()
     assert history(out) == history(uninterrupted)
     assert f"results: {out}" in stdout
+
+
+def test_staged_run_killed_in_its_second_stage_resumes_there(workdir):
+    straight = workdir / "staged-straight"
+    code, _, err = finish(start(workdir, straight, config="staged.yaml"))
+    assert code == 0, err
+    rows = list(csv.DictReader((straight / "history.csv").open()))
+    wide = [float(r["best_cost"]) for r in rows if r["stage"] == "wide"]
+    narrow = [float(r["best_cost"]) for r in rows if r["stage"] == "narrow"]
+    assert len(wide) == len(narrow) == 100
+    # the second stage starts around the first one's best point (member 0 of its population)
+    assert narrow[0] <= wide[-1]
+
+    out = workdir / "staged-killed"
+    proc = start(workdir, out, config="staged.yaml")
+    wait_for_generation(proc, out, 105, "staged.yaml")
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    doc = checkpoint(out, "staged.yaml")
+    assert doc["stage"] == "narrow"
+    code, _, err = finish(start(workdir, out, "--resume", str(out), config="staged.yaml"))
+    assert code == 0, err
+    assert "in stage narrow" in err
+    assert history(out) == history(straight)
+    assert (out / "best_params.json").read_text() == (straight / "best_params.json").read_text()
 
 
 @pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])

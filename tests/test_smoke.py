@@ -27,7 +27,12 @@ def test_smoke_config_runs_end_to_end(tmp_path):
     best = params.load_json(out / "best_params.json")
     assert best.shape == (19,) and np.isfinite(best).all()
     rows = list(csv.DictReader((out / "history.csv").open()))
-    stages = {r["stage"] for r in rows}
-    assert "ga" in stages and any(s.startswith("refine") for s in stages)
+    assert [r["stage"] for r in rows[:3]] == ["walk", "walk", "speed"]
+    assert all(r["stage"].startswith("refine") for r in rows[3:]) and len(rows) == 5
+    assert [s["stage"] for s in summary["stages"]] == ["walk", "speed", "refine"]
+    assert summary["generations"] == 3
+    # the final pick chooses among the last GA stage's and the refinement's results only
+    assert summary["best_from"].split("-")[0] in ("speed", "refine")
+    assert all(t["label"].split("-")[0] in ("speed", "refine") for t in summary["picked_from"])
     trace = np.load(out / "trace.npz")
     assert trace["unit_force"].shape[1:] == (2, 9)

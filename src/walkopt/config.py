@@ -22,6 +22,7 @@ from pydantic import (
     ConfigDict,
     Field,
     ValidationError,
+    ValidationInfo,
     field_validator,
     model_validator,
 )
@@ -147,10 +148,15 @@ class Refine(_Section):
 
 
 class Pick(_Section):
-    """The final pick (`walkopt.pick`): up to `candidates` of the best GA and refinement results are
-    re-run alone, cheapest first; the first that walks is the result."""
+    """The final pick (`walkopt.opt.pick`): up to `candidates` of the best results of the last GA
+    stage and the refinement are re-run alone, cheapest first; the first that walks (and, with
+    `half_timestep`, keeps its gait at half the time step) is the result."""
 
     candidates: int = Field(8, ge=1, le=1000)
+    half_timestep: bool = True
+    """Re-run each walker at dt / 2 (`walkopt.opt.convergence`); a walker whose gait changes by
+    more than `half_timestep_tolerance` is passed over while another candidate may still pass."""
+    half_timestep_tolerance: Number = Field(0.02, gt=0.0, le=1.0)
 
 
 class Output(_Section):
@@ -167,6 +173,25 @@ class Devices(_Section):
     count: int = Field(0, ge=0, le=1024)
 
 
+STAGE_SECTIONS = ("simulation", "cost", "ga")  # what a stage of a staged search may change
+RESERVED_STAGE_NAMES = ("refine", "done")  # the refinement's and the checkpoint's own names
+_STAGE = "stage"  # validation context of one stage's merged settings
+
+
+class SearchStage(_Section):
+    """One GA stage of a staged search: its name and what it changes of the top-level settings.
+
+    Each of `simulation`, `cost` and `ga` is a partial section, merged key by key over the
+    top-level one; the first stage starts where `ga.start` says, every later one around the
+    previous stage's best point (so only the first may set `ga.start`).
+    """
+
+    name: str = Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=32)
+    simulation: dict[str, Any] = {}
+    cost: dict[str, Any] = {}
+    ga: dict[str, Any] = {}
+
+
 class Config(_Section):
     """The whole run configuration."""
 
@@ -175,19 +200,53 @@ class Config(_Section):
     simulation: Simulation = Simulation()
     cost: Cost = Cost()
     ga: GA = GA()
+    stages: Annotated[tuple[SearchStage, ...], BeforeValidator(_list_as_tuple)] = Field(
+        (), max_length=16
+    )
+    """Empty: one GA stage with the top-level settings; else these GA stages in order."""
     refine: Refine = Refine()
     pick: Pick = Pick()
     output: Output = Output()
     devices: Devices = Devices()
 
     @model_validator(mode="after")
-    def _consistent(self) -> Config:
-        if self.refine.top_k > self.ga.population:
+    def _consistent(self, info: ValidationInfo) -> Config:
+        if info.context == _STAGE:  # a stage's settings: checked as part of the whole config
+            return self
+        names = [s.name for s in self.stages]
+        for i, name in enumerate(names):
+            if name in RESERVED_STAGE_NAMES or name in names[:i]:
+                why = "is reserved" if name in RESERVED_STAGE_NAMES else "is used twice"
+                raise ValueError(f"stages.{i}.name: {name!r} {why}")
+            if i and "start" in self.stages[i].ga:
+                raise ValueError(
+                    f"stages.{i}.ga.start: only the first stage takes a start; later stages "
+                    "start from the previous stage's result"
+                )
+        last = self.stage_configs()[-1][1]
+        if self.refine.top_k > last.ga.population:
             raise ValueError(
-                f"refine.top_k: must be <= ga.population ({self.ga.population}), "
-                f"got {self.refine.top_k}"
+                f"refine.top_k: must be <= ga.population of the last stage "
+                f"({last.ga.population}), got {self.refine.top_k}"
             )
         return self
+
+    def stage_configs(self) -> tuple[tuple[str, Config], ...]:
+        """(name, settings) of each GA stage: the top-level config with the stage's sections merged
+        in and no stages of its own; one stage named `ga` when `stages` is empty."""
+        if not self.stages:
+            return (("ga", self),)
+        out = []
+        for i, stage in enumerate(self.stages):
+            doc = self.model_dump(exclude={"stages"})
+            for section in STAGE_SECTIONS:
+                doc[section] = {**doc[section], **getattr(stage, section)}
+            try:
+                cfg = Config.model_validate(doc, context=_STAGE)
+            except ValidationError as e:
+                raise ValueError(f"stages.{i}.{_message(e.errors()[0])}") from None
+            out.append((stage.name, cfg))
+        return tuple(out)
 
     def to_yaml(self) -> str:
         """The resolved configuration as YAML (every key, defaults filled in)."""
@@ -211,7 +270,9 @@ _EXPECTED = {
     "string_type": "a string",
     "model_type": "a mapping",
     "dict_type": "a mapping",
+    "tuple_type": "a list",
 }
+_KEYED = re.compile(r"^[\w.]+: ")  # a message that already names its key
 
 
 def _message(error: dict) -> str:
@@ -221,7 +282,8 @@ def _message(error: dict) -> str:
     if kind == "extra_forbidden":
         return f"{path}: unknown key"
     if kind == "value_error":
-        return str(error["ctx"]["error"])
+        text = str(error["ctx"]["error"])
+        return text if not path or _KEYED.match(text) else f"{path}: {text}"
     if kind in _EXPECTED:
         return f"{path}: expected {_EXPECTED[kind]}, got {_short(error['input'])}"
     if kind == "literal_error":

@@ -135,16 +135,20 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
 
     from walkopt.model import params
     from walkopt.opt import driver
+    from walkopt.opt.objective import Objective
     from walkopt.opt.problems import make_objective
 
-    objective = make_objective(cfg)
+    start = None  # every problem searches the 19-parameter box
     if args.params:
-        if objective.dim != params.DIM:
-            raise params.ParamsError(f"--params needs a {params.DIM}-parameter problem")
-        x0 = np.asarray(params.to_normalized(params.load_json(args.params)), np.float32)
-        objective = dataclasses.replace(objective, x0=x0)
+        start = np.asarray(params.to_normalized(params.load_json(args.params)), np.float32)
+
+    def objective_for(c: Config) -> Objective:
+        """A stage's objective; `--params` replaces the start point that `ga.start` names."""
+        objective = make_objective(c)
+        return objective if start is None else dataclasses.replace(objective, x0=start)
+
     out = driver.search(
-        cfg, objective, bool(args.resume), args.quiet, lambda: stop.signum is not None
+        cfg, objective_for, bool(args.resume), args.quiet, lambda: stop.signum is not None
     )
     if not out.complete:
         print(
@@ -157,10 +161,11 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
         s = out.summary
         refined = "-" if s["refined_cost"] is None else f"{s['refined_cost']:.6g}"
         print(f"results: {out.run_dir}")
+        yes = {True: "yes", False: "no", None: "not checked"}
         print(
             f"best cost {s['best_cost']:.6g} from {s['best_from']} (GA {s['ga_best_cost']:.6g}, "
-            f"refined {refined}), walks alone: {'yes' if s['walked'] else 'no'}, "
-            f"{s['evaluations']} evaluations in {s['wall_s']:.1f} s"
+            f"refined {refined}), walks alone: {yes[s['walked']]}, same gait at half the time "
+            f"step: {yes[s.get('converged')]}, {s['evaluations']} evaluations in {s['wall_s']:.1f} s"
         )
     return 0
 

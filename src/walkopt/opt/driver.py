@@ -1,5 +1,8 @@
 """The search loop: the config's stages in order, each from the last one's result, then the pick.
 
+Each stage scores candidates with the objective of its own settings (`objective_for(stage.cfg)`,
+built once per distinct setting); the final pick and the results use the last stage's.
+
 After every unit of work (a generation, an iteration) the checkpoint is saved before history.csv,
 so nothing shown as done is lost; `stop()` returning True ends the loop at the next such point and
 leaves a checkpoint that `--resume` continues in whatever stage it was written. Only process 0
@@ -9,6 +12,7 @@ writes files.
 from __future__ import annotations
 
 import dataclasses
+import json
 import sys
 import time
 from collections.abc import Callable
@@ -24,7 +28,7 @@ from walkopt.model import params
 from walkopt.opt import checkpoint, display, pick, runs
 from walkopt.opt.objective import Objective
 from walkopt.opt.runs import RunError
-from walkopt.opt.stages import Stage, stages
+from walkopt.opt.stages import GAStage, Stage, stages
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,13 +70,37 @@ class _Books:
         runs.write_history(self.path / "history.csv", self.history)
 
 
+def _objectives(
+    plan: tuple[Stage, ...], objective_for: Callable[[Config], Objective]
+) -> list[Objective]:
+    """Each stage's objective; stages whose settings define the same problem share one."""
+    built: dict[str, Objective] = {}
+    out = []
+    for stage in plan:
+        key = json.dumps(
+            stage.cfg.model_dump(include={"problem", "subject", "simulation", "cost"}),
+            sort_keys=True,
+        )
+        if key not in built:
+            built[key] = objective_for(stage.cfg)
+        out.append(built[key])
+    return out
+
+
 def search(
-    cfg: Config, objective: Objective, resume: bool, quiet: bool, stop: Callable[[], bool]
+    cfg: Config,
+    objective_for: Callable[[Config], Objective],
+    resume: bool,
+    quiet: bool,
+    stop: Callable[[], bool],
 ) -> Outcome:
-    """Run (or resume) the search of `cfg` on `objective` into `cfg.output.dir`."""
+    """Run (or resume) the search of `cfg` into `cfg.output.dir`; `objective_for` builds the
+    objective of a stage's settings."""
     run_dir = Path(cfg.output.dir)
     writer = jax.process_index() == 0
     plan = stages(cfg)
+    objectives = _objectives(plan, objective_for)
+    dim = objectives[0].dim
     names = [s.name for s in plan]
     doc = None
     if resume:
@@ -94,7 +122,7 @@ def search(
             len(plan) if doc and doc["stage"] == "done" else names.index(doc["stage"]) if doc else 0
         )
         saved = doc["states"] if doc else []
-        states = [plan[i].from_numpy(saved[i], objective.dim) for i in range(len(saved))]
+        states = [plan[i].from_numpy(saved[i], dim) for i in range(len(saved))]
     except (KeyError, TypeError, ValueError, IndexError, AttributeError):
         raise RunError(f"checkpoint {run_dir / 'checkpoint.pkl'} is corrupt") from None
     if doc and writer:
@@ -108,7 +136,7 @@ def search(
         for i, stage in enumerate(plan):
             if i >= len(states):
                 start = plan[i - 1].result(states[i - 1], cfg.pick.candidates) if i else []
-                states.append(stage.init(objective, start))
+                states.append(stage.init(objectives[i], start))
                 books.evaluations += stage.init_evaluations
                 books.save(stage.name, plan, states)
             task = display.add_stage(bar, stage.description, *stage.progress(states[i]))
@@ -119,7 +147,7 @@ def search(
                 if stop():
                     complete = False
                     break
-                states[i], row = stage.step(objective, states[i])
+                states[i], row = stage.step(objectives[i], states[i])
                 now = time.perf_counter()
                 row["rollouts_per_s"] = row.pop("rollouts") / max(now - tick, 1e-9)
                 row["wall_s"] = books.wall()
@@ -132,7 +160,7 @@ def search(
                 break
     if complete:
         books.save("done", plan, states)
-    summary = _finish(cfg, objective, plan, states, books, complete)
+    summary = _finish(cfg, objectives[-1], plan, states, books, complete)
     return Outcome(complete, run_dir, summary)
 
 
@@ -144,18 +172,28 @@ def _finish(
     books: _Books,
     complete: bool,
 ) -> dict[str, Any]:
-    """The summary and best_params.json; when complete, the final pick, its trace and metrics."""
-    finalists = [c for s, x in zip(plan, states) for c in s.result(x, cfg.pick.candidates)]
+    """The summary and best_params.json; when complete, the final pick, its trace and metrics.
+
+    The finalists are the last GA stage's and the refinement's results: scored on the objective
+    that the pick and the results use (an earlier stage's costs are of another objective).
+    """
+    ga_stages = [i for i, s in enumerate(plan) if isinstance(s, GAStage)]
+    finalists = [
+        c
+        for s, x in zip(plan[ga_stages[-1] :], states[ga_stages[-1] :])
+        for c in s.result(x, cfg.pick.candidates)
+    ]
     by_stage = {s.name: s.summary(x) for s, x in zip(plan, states)}
+    last = by_stage[plan[ga_stages[-1]].name]
     best = min(finalists, key=lambda c: c.search_cost)
     summary: dict[str, Any] = {
         "problem": objective.name,
-        "algorithm": cfg.ga.algorithm,
+        "algorithm": last["algorithm"],
         "refine_method": cfg.refine.method,
         "complete": complete,
-        "generations": by_stage["ga"]["generations"],
+        "generations": sum(by_stage[plan[i].name]["generations"] for i in ga_stages),
         "evaluations": books.evaluations,
-        "ga_best_cost": by_stage["ga"]["best_cost"],
+        "ga_best_cost": last["best_cost"],
         "refined_cost": by_stage.get("refine", {}).get("best_cost"),
         "walked": None,
         "devices": jax.device_count(),
@@ -179,8 +217,16 @@ def _finish(
     take(best)
     files.write_json(run_dir / "summary.json", summary)
     if complete:
-        chosen = pick.pick(objective.evaluate, finalists, cfg.pick.candidates)
-        take(chosen.candidate, walked=chosen.walked, picked_from=list(chosen.tried))
+        check = objective.check if cfg.pick.half_timestep else None
+        chosen = pick.pick(objective.evaluate, finalists, cfg.pick.candidates, check)
+        converged = None if chosen.check is None else chosen.check["converged"]
+        take(
+            chosen.candidate,
+            walked=chosen.walked,
+            converged=converged,
+            half_timestep=chosen.check,
+            picked_from=list(chosen.tried),
+        )
         if objective.trace is not None:
             files.write_npz(run_dir / "trace.npz", objective.trace(chosen.candidate.x))
         if objective.describe is not None:

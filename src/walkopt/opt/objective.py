@@ -32,6 +32,7 @@ class Objective:
     smooth_cost: Callable[[jax.Array], jax.Array]
     describe: Callable[[np.ndarray], dict] | None = None
     trace: Callable[[np.ndarray], dict[str, np.ndarray]] | None = None
+    check: Callable[[np.ndarray], dict] | None = None  # a walker's time-step convergence
 
 
 def sanitize(cost: jax.Array) -> jax.Array:

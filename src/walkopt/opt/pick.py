@@ -1,10 +1,13 @@
-"""The final pick of a search: the best candidates re-run alone, cheapest first; the first that walks.
+"""The final pick of a search: the best candidates re-run alone, cheapest first; the first that walks
+(and passes the check, if one is given: its gait converged at half the time step).
 
 A candidate scored inside a population batch can fall when it is rolled out alone: float32 roundoff
 of another batch layout decides the fate of a walker on the edge of falling (README, "Robust
 walkers"). A results folder must report what `walkopt.evaluate` reproduces, so the search's best
 candidates (the GA's and the refinement's) are re-run one at a time, in order of their search cost,
-and the first that completes its gait cycles alone is the result. If none does, the cheapest is.
+and the first that completes its gait cycles alone (and passes the check) is the result. If a
+walker fails the check and no later candidate passes it, the first walker is the result; if none
+walks, the cheapest is.
 """
 
 from __future__ import annotations
@@ -28,20 +31,23 @@ class Candidate:
 
 @dataclasses.dataclass(frozen=True)
 class Pick:
-    """The chosen candidate, its cost and walking re-run alone, and every candidate re-run."""
+    """The chosen candidate, its cost and walking re-run alone, its check, every candidate re-run."""
 
     candidate: Candidate
     cost: float
     walked: bool
     tried: tuple[dict, ...]
+    check: dict | None = None  # the chosen walker's check (None: no check, or it did not walk)
 
 
 def pick(
     evaluate: Callable[[jax.Array], dict[str, jax.Array]],
     candidates: Sequence[Candidate],
     limit: int,
+    check: Callable[[np.ndarray], dict] | None = None,
 ) -> Pick:
-    """Re-run up to `limit` distinct candidates alone, cheapest search cost first, until one walks."""
+    """Re-run up to `limit` distinct candidates alone, cheapest search cost first, until one walks
+    and passes `check` (its result's "converged")."""
     seen: set[bytes] = set()
     order = []
     for c in sorted(candidates, key=lambda c: c.search_cost):
@@ -50,12 +56,22 @@ def pick(
             seen.add(key)
             order.append(c)
     tried: list[dict] = []
+    first_walker: Pick | None = None
     for c in order[: max(limit, 1)]:
         m = evaluate(jnp.asarray(c.x, jnp.float32)[None])
         cost, walked = float(np.asarray(m["cost"])[0]), bool(np.asarray(m["walked"])[0])
         tried.append(
             {"label": c.label, "search_cost": c.search_cost, "cost": cost, "walked": walked}
         )
-        if walked:
-            return Pick(c, cost, True, tuple(tried))
+        if not walked:
+            continue
+        result = None if check is None else check(np.asarray(c.x, np.float32))
+        if result is not None:
+            tried[-1]["converged"] = result["converged"]
+        chosen = Pick(c, cost, True, (), result)
+        if result is None or result["converged"]:
+            return dataclasses.replace(chosen, tried=tuple(tried))
+        first_walker = first_walker or chosen
+    if first_walker is not None:
+        return dataclasses.replace(first_walker, tried=tuple(tried))
     return Pick(order[0], tried[0]["cost"], False, tuple(tried))

@@ -23,6 +23,7 @@ from walkopt.opt.pick import Candidate
 class Stage(Protocol):
     """One stage of a search."""
 
+    cfg: Config  # its settings (a GA stage's: the top level with its section overrides merged in)
     name: str  # history rows and progress
     description: str  # progress display
     init_evaluations: int  # evaluations `init` spends
@@ -39,22 +40,28 @@ class Stage(Protocol):
 
 @dataclasses.dataclass(frozen=True)
 class GAStage:
-    """An evosax GA around the start point for a fixed number of generations."""
+    """An evosax GA for a fixed number of generations, around the previous stage's best point (the
+    objective's start point in the first stage)."""
 
     cfg: Config
     name: str = "ga"
+    index: int = 0  # place among the GA stages; later stages fold it into the seed
 
     @property
     def description(self) -> str:
-        return f"GA {self.cfg.ga.algorithm}"
+        return f"{self.name} ({self.cfg.ga.algorithm})"
 
     @property
     def init_evaluations(self) -> int:
         return self.cfg.ga.population
 
     def init(self, objective: Objective, start: list[Candidate]) -> ga.GAState:
-        """Evaluate the initial population around the objective's start point."""
+        """Evaluate the initial population around the best start point (or objective.x0)."""
         key = jax.random.PRNGKey(self.cfg.ga.seed)
+        if self.index:
+            key = jax.random.fold_in(key, self.index)
+        if start:
+            objective = dataclasses.replace(objective, x0=np.asarray(start[0].x, np.float32))
         return jax.block_until_ready(ga.init(key, objective, self.cfg.ga))
 
     def step(self, objective: Objective, state: ga.GAState) -> tuple[ga.GAState, dict]:
@@ -82,7 +89,10 @@ class GAStage:
     def result(self, state: ga.GAState, k: int) -> list[Candidate]:
         """The k best distinct points found, best first, labelled ga-1, ga-2, ..."""
         xs, costs = ga.top_candidates(state, k)
-        return [Candidate(f"ga-{i + 1}", x, float(c)) for i, (x, c) in enumerate(zip(xs, costs))]
+        return [
+            Candidate(f"{self.name}-{i + 1}", x, float(c))
+            for i, (x, c) in enumerate(zip(xs, costs))
+        ]
 
     def summary(self, state: ga.GAState) -> dict:
         return {
@@ -203,5 +213,7 @@ class RefineStage:
 
 
 def stages(cfg: Config) -> tuple[Stage, ...]:
-    """The stages a config runs, in order."""
-    return (GAStage(cfg), RefineStage(cfg))
+    """The stages a config runs, in order: its GA stages, then the refinement with the last one's
+    settings."""
+    plan = [GAStage(c, name, i) for i, (name, c) in enumerate(cfg.stage_configs())]
+    return (*plan, RefineStage(plan[-1].cfg))

@@ -24,10 +24,12 @@ from walkopt.model.params import Params
 from walkopt.model.state import SimConfig, Simulator, State
 from walkopt.model.trace import TraceError
 from walkopt.model.vocab import CLUTCHES, MUSCLES
+from walkopt.opt import convergence
 from walkopt.opt.objective import Objective
 from walkopt.opt.sharding import population_sharding
 
 TRACE_EXTRA_CYCLES = 3  # cycles simulated past the cost horizon in traces (steady-state averages)
+MIN_BUCKET = 16  # smallest batch the compaction makes (see BatchRunner.bucket)
 CPU_BATCH_PER_DEVICE = 256  # largest batch per host device run at once (see BatchRunner.run)
 START = {"literature": params.literature, "default": params.defaults}  # named ga.start sets
 ENERGY = "energy/"  # prefix of the ledger's metrics
@@ -105,6 +107,7 @@ class BatchRunner:
     s: Simulator
     chunk_steps: int
     band: cost_mod.SpeedBand | None = None
+    min_bucket: int = MIN_BUCKET
 
     def __post_init__(self) -> None:
         s, n, band = self.s, self.chunk_steps, self.band
@@ -116,10 +119,16 @@ class BatchRunner:
         object.__setattr__(self, "_gather", jax.jit(_gather))
         object.__setattr__(self, "_scatter", jax.jit(_scatter))
 
-    def bucket(self, n: int) -> int:
-        """Smallest power of two >= n that the devices divide (at least the device count)."""
-        d = jax.device_count()
-        return max(d, 1 << max(0, math.ceil(math.log2(max(n, 1)))))
+    def bucket(self, n: int, full: int) -> int:
+        """The batch size for n walkers still going out of a batch of `full`: the smallest power
+        of two >= n, at least `min_bucket` and the device count, or `full` if that is smaller.
+
+        A population's shapes are then its own and a few powers of two below it, each compiled
+        once (a cold compile costs seconds; below about 16 walkers a step costs about the same
+        whatever the batch).
+        """
+        power = 1 << max(0, math.ceil(math.log2(max(n, 1))))
+        return min(full, max(self.min_bucket, jax.device_count(), power))
 
     def run(
         self, p: np.ndarray, compact: bool = True, speed: np.ndarray | None = None
@@ -142,7 +151,8 @@ class BatchRunner:
             ]
             st = jax.tree.map(lambda *x: jnp.concatenate(x), *(part[0] for part in parts))
             return st, {k: np.concatenate([part[1][k] for part in parts]) for k in parts[0][1]}
-        padded = self.bucket(size) if compact else size
+        d = jax.device_count()
+        padded = -(-size // d) * d if compact else size
         p_all = jnp.asarray(np.concatenate([p, np.repeat(p[:1], padded - size, 0)]))
         v_all = jnp.asarray(np.concatenate([speed, np.repeat(speed[:1], padded - size)]))
         st = self._init(_shard(p_all), _shard(v_all))
@@ -156,7 +166,7 @@ class BatchRunner:
             if not compact:
                 st = self._advance(st, p_all)
                 continue
-            b = self.bucket(live.size)
+            b = self.bucket(live.size, padded)
             idx = np.concatenate([live, np.repeat(live[:1], b - live.size)])
             sub = self._advance(_shard_tree(self._gather(st, idx)), _shard(p_all[idx]))
             st = self._scatter(st, sub, np.where(np.arange(b) < live.size, idx, padded))
@@ -265,7 +275,17 @@ def walking_objective(cfg: Config) -> Objective:
             out["gait_metrics"] = f"not available: {e}"
         return out
 
-    return Objective(
+    halved: list[Objective] = []  # the same problem at dt / 2, built when first needed
+
+    def check(x: np.ndarray) -> dict:
+        """The walker at dt and dt / 2 (`convergence`): tables, changes, whether it converged."""
+        if not halved:
+            halved.append(walking_objective(convergence.half_timestep(cfg)))
+        full, half = convergence.table(objective, x), convergence.table(halved[0], x)
+        tolerance = float(cfg.pick.half_timestep_tolerance)
+        return io.jsonable({"dt": full, "dt/2": half, **convergence.compare(full, half, tolerance)})
+
+    objective = Objective(
         name="walking",
         dim=params.DIM,
         x0=x0,
@@ -273,4 +293,6 @@ def walking_objective(cfg: Config) -> Objective:
         smooth_cost=smooth_cost,
         describe=describe,
         trace=record_trace,
+        check=check,
     )
+    return objective

@@ -1,0 +1,63 @@
+"""Does a walker's gait exist at more than one time step? The same walker at dt and at dt / 2.
+
+A gait found by the search counts only if it survives halving the time step with the same gait:
+it still completes its gait cycles, and its Table I values over the steady cycles (speed, stride
+time, step length) and its mechanical cost of transport change by at most a tolerance (2 % by
+default, `pick.half_timestep_tolerance`). The final pick re-runs its candidates through this check;
+`benchmarks/convergence.py` runs it on parameter files.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from walkopt.analysis import gait
+from walkopt.config import Config
+from walkopt.opt.objective import Objective
+
+TABLE1 = ("speed", "stride_time", "step_length", "mechanical_cost_of_transport")
+
+
+def half_timestep(cfg: Config) -> Config:
+    """`cfg` with its time step halved."""
+    dt = cfg.simulation.timestep_s
+    return cfg.model_copy(
+        update={"simulation": cfg.simulation.model_copy(update={"timestep_s": dt / 2})}
+    )
+
+
+def stance_knee(trace: dict) -> dict[str, float]:
+    """Knee flexion peak in 0-25 % and minimum in 20-50 % of the mean right-leg cycle (deg)."""
+    knee = gait.joint_curves(trace)["angle_deg"][0][:, 1]
+    return {
+        "peak_loading_deg": float(knee[:26].max()),
+        "min_midstance_deg": float(knee[20:51].min()),
+    }
+
+
+def table(objective: Objective, x: np.ndarray) -> dict[str, Any]:
+    """Walking, Table I, cost, ledger residual and stance knee of the walker x under `objective`."""
+    m = objective.describe(x)
+    out = {k: m.get(k) for k in ("walked", "steps", "gait_cycles", "cost", *TABLE1)}
+    out["residual_J"] = m["energy"]["residual_J"]
+    out["ce_positive_J"] = sum(m["energy"]["ce_positive_J"].values())
+    try:
+        out["stance_knee"] = stance_knee(objective.trace(x))
+    except ValueError as e:
+        out["stance_knee"] = f"not available: {e}"
+    return out
+
+
+def compare(full: dict, half: dict, tolerance: float) -> dict[str, Any]:
+    """Relative changes of the Table I values from dt to dt / 2, and whether the gait converged:
+    it walks at both, and every value exists at both and changes by at most `tolerance`."""
+    change = {
+        k: (half[k] - full[k]) / full[k] if full.get(k) and half.get(k) is not None else None
+        for k in TABLE1
+    }
+    converged = bool(full["walked"] and half["walked"]) and all(
+        c is not None and abs(c) <= tolerance for c in change.values()
+    )
+    return {"change": change, "tolerance": tolerance, "converged": converged}
