@@ -3,6 +3,9 @@
     python benchmarks/compare_ga.py                       # rastrigin, 19-D
     python benchmarks/compare_ga.py --problem sphere --generations 50
     python benchmarks/compare_ga.py --problem walking --config configs/smoke.yaml
+    python benchmarks/compare_ga.py --problem walking --config benchmarks/results/compare_ga_walking.yaml \
+        --population 64 --generations 6 --mutation-std 0.01 --init-std 0.01 \
+        --algorithms SimpleGA GESMR_GA SAMR_GA --json benchmarks/results/compare_ga_walking.json
 
 Every algorithm gets the same population, generations, mutation/initial std and seeds; the table
 shows the median (and worst) best cost over the seeds, and the wall time of one run after the first
@@ -17,6 +20,7 @@ import time
 
 import jax
 
+from walkopt import io
 from walkopt.config import GA_ALGORITHMS, Config, load_config
 from walkopt.opt import ga
 from walkopt.opt.problems import make_objective
@@ -43,6 +47,7 @@ def main() -> None:
     parser.add_argument("--init-std", type=float, default=0.2)
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--algorithms", nargs="+", default=list(GA_ALGORITHMS))
+    parser.add_argument("--json", metavar="PATH", help="also write every run's result as JSON")
     args = parser.parse_args()
 
     base = load_config(args.config) if args.config else Config()
@@ -65,6 +70,7 @@ def main() -> None:
     )
     print("| algorithm | median best cost | worst best cost | wall time / run (s) |")
     print("|---|---|---|---|")
+    runs = []
     for name in args.algorithms:
         costs, times = [], []
         for seed in range(args.seeds):
@@ -73,8 +79,13 @@ def main() -> None:
             cost, wall = run_once(objective, run_cfg)
             costs.append(cost)
             times.append(wall)
+            runs.append({"algorithm": name, "seed": seed, "best_cost": cost, "wall_s": wall})
         steady = statistics.median(times[1:]) if len(times) > 1 else times[0]
         print(f"| {name} | {statistics.median(costs):.4g} | {max(costs):.4g} | {steady:.2f} |")
+    if args.json:
+        doc["ga"].pop("algorithm")
+        doc["ga"].pop("seed")
+        io.write_json(args.json, {"settings": doc, "x0_cost": x0_cost, "runs": runs})
 
 
 if __name__ == "__main__":

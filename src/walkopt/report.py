@@ -3,8 +3,9 @@
 Writes into RUN_DIR/report/ (or --out) and nothing else: fig3_fsm.png (FSM states over two steady
 cycles, after Endo & Herr Fig. 3), fig4_angles_torques.png (joint angles and moments vs Winter /
 CGM2.3, Fig. 4), fig5_units.png (unit forces/torques vs Perry EMG on-periods, Fig. 5), gait.gif
-(stick figure), report.md (Table I and the agreement numbers) and agreement.json. Bad input gives
-a one-line error and exit status 2.
+(stick figure), report.md (Table I and the agreement numbers), agreement.json, and the gait as
+OpenSim files: motion.mot (coordinates) and grf.sto (ground reaction forces). Bad input gives a
+one-line error and exit status 2.
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ from typing import Any
 
 from walkopt import io
 from walkopt.analysis import gait
+from walkopt.analysis.export import FORCES, MOTION, write_opensim
 from walkopt.analysis.figures import animate, plot_angles_torques, plot_energy, plot_fsm, plot_units
 from walkopt.model.trace import load as load_trace
 from walkopt.model.vocab import JOINTS, UNITS
@@ -157,6 +158,12 @@ def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
         plot(trace).savefig(out / name, dpi=110)
     animate(trace, out / "gait.gif")
     figures = "\n".join(f"![{name}]({name})" for name in (*FIGURES, "gait.gif"))
+    if "cop_x" in trace:  # traces written before the centre of pressure was recorded have none
+        write_opensim(trace, out)
+        figures += (
+            f"\n\nOpenSim files (gait2392 coordinate names and signs): [{MOTION}]({MOTION}) "
+            f"(coordinates), [{FORCES}]({FORCES}) (ground reaction forces per foot)."
+        )
     books = energy_markdown(summary["energy"]) if "energy" in summary else ""
     io.write_text(
         out / "report.md",

@@ -127,6 +127,7 @@ class Out(NamedTuple):
     fsm: jnp.ndarray
     events: jnp.ndarray
     grf: jnp.ndarray
+    cop_x: jnp.ndarray  # [2] centre of pressure of each foot (m; NaN without load)
     com_x: jnp.ndarray
     node_residual: jnp.ndarray
     hill_residual: jnp.ndarray
@@ -335,10 +336,21 @@ def output(x: Step) -> Out:
         fsm=s.gait.fsm,
         events=x.events,
         grf=x.grf.reshape(2, 2, 2).sum(1),
+        cop_x=_centre_of_pressure(x.k.pts, x.grf),
         com_x=s.data.subtree_com[1, 0],
         node_residual=a.node_residual,
         hill_residual=a.hill_residual,
         flows=x.flows,
+    )
+
+
+def _centre_of_pressure(pts: jnp.ndarray, grf: jnp.ndarray) -> jnp.ndarray:
+    """Each foot's centre of pressure sum(F_y x) / sum(F_y) over its heel and ball [2] (m), from
+    the contact points [4, 2] and their forces [4, 2]; NaN where the foot carries no load."""
+    fy, px = grf[:, 1].reshape(2, 2), pts[:, 0].reshape(2, 2)
+    load = jnp.sum(fy, axis=1)
+    return jnp.where(
+        load > 0.0, jnp.sum(fy * px, axis=1) / jnp.where(load > 0.0, load, 1.0), jnp.nan
     )
 
 

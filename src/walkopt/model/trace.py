@@ -78,6 +78,7 @@ def arrays(cfg: SimConfig, out: Out, every: int) -> dict[str, np.ndarray]:
         "fsm": o.fsm,
         "events": o.events,
         "grf": o.grf,
+        "cop_x": o.cop_x,
         "com_x": o.com_x,
         "hat_pitch": o.qpos[:, 2],
         "node_residual": o.node_residual,
