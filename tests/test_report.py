@@ -83,6 +83,7 @@ def test_cli_writes_figures_animation_report_and_agreement(tmp_path):
         assert (out / name).stat().st_size > 0, name
     with Image.open(out / "gait.gif") as gif:
         assert gif.n_frames == pytest.approx(10.0 * 20, abs=2)  # ~10 s at 20 frames/s
+        assert gif.size[0] >= 640
     assert (out / "gait.gif").stat().st_size <= 3 * 2**20
     md = (out / "report.md").read_text()
     assert "| walking speed (m/s) |" in md and "| SOL | SOL |" in md
@@ -135,3 +136,16 @@ def test_bad_input_exits_2(tmp_path, capsys, broken):
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and err.startswith("walkopt.report: error:")
     assert (run / "summary.json").read_text() == summary_before
+
+
+def test_toe_off_markers_model_and_winter():
+    from test_analysis import regular_trace
+
+    from walkopt.model.vocab import EVENTS
+
+    trace = regular_trace(n_cycles=6, stride=1.0)
+    to = EVENTS.index("TO")
+    for start in np.flatnonzero(trace["events"][:, 0, EVENTS.index("HS")])[:-1]:
+        trace["events"][start + 60, 0, to] = True  # 0.6 s into a 1 s stride (samples of 10 ms)
+    assert figures.toe_off_pct(trace) == pytest.approx(60.0)
+    assert 58.0 <= figures.human_toe_off_pct() <= 64.0  # Winter's stance is ~60-62 % of the cycle

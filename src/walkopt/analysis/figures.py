@@ -22,10 +22,20 @@ from walkopt.analysis.gait import Trace
 from walkopt.model import reference
 from walkopt.model.reference import PCT
 from walkopt.model.trace import TraceError
-from walkopt.model.vocab import EVENTS, JOINTS, LEGS, UNITS
+from walkopt.model.vocab import EVENTS, JOINTS, LEGS, MUSCLES, UNITS
 
 FSM_NAMES = ("ankle", "knee", "hip")
 FSM_STATES = (3, 4, 2)
+STATE_LABELS = (  # per FSM, state 1, 2, ...: when it runs and what it engages (model/control.py)
+    ("1 HS-FF: dorsiflexor clutch", "2 FF-TO: soleus feedback", "3 swing: ankle PD"),
+    (
+        "1 max flex-TO: ankle-knee post.",
+        "2 TO-48°: knee-hip anterior",
+        "3 48°-max ext: knee-hip post., flexor",
+        "4 max ext-max flex: extensor",
+    ),
+    ("1 swing: thigh PD", "2 stance: HAT PD"),
+)
 EVENT_LABELS = {
     "TO": "toe off",
     "K48": "knee 48° after max swing flexion",
@@ -48,6 +58,11 @@ UNIT_LABELS = {
 }
 TORQUE_UNITS = ("KEX", "KFL", "ADF")
 PLOT_JOINTS = ("ankle", "knee", "hip")  # Fig. 4 row order, as in the paper
+MUSCLE_NAMES = {
+    "SOL": "soleus",
+    "HFL": "hip flexor",
+    "HEX": "hip extensor",
+}  # rows with PLOT_JOINTS
 MODEL_STYLE = {"color": "black", "label": "model"}
 HUMAN_STYLE = {"color": "0.6", "label": "human"}
 
@@ -83,9 +98,12 @@ def _body(name: str) -> int:
     return body.BODIES.index(name) + 1
 
 
-def _mean_sd(ax: Axes, mean: np.ndarray, sd: np.ndarray, style: Mapping[str, Any]) -> None:
-    """A mean curve over % gait cycle with a ±1 SD band."""
-    ax.fill_between(PCT, mean - sd, mean + sd, color=style["color"], alpha=0.25, linewidth=0)
+def _mean_sd(
+    ax: Axes, mean: np.ndarray, sd: np.ndarray, style: Mapping[str, Any], floor: float = -np.inf
+) -> None:
+    """A mean curve over % gait cycle with a ±1 SD band (its lower edge not below `floor`)."""
+    low = np.maximum(mean - sd, floor)
+    ax.fill_between(PCT, low, mean + sd, color=style["color"], alpha=0.25, linewidth=0)
     ax.plot(PCT, mean, color=style["color"], label=style["label"])
 
 
@@ -116,7 +134,7 @@ def plot_fsm(trace: Trace, leg: int = 0, skip: int = 2, n_cycles: int = 2) -> Fi
         raise TraceError(f"no steady gait cycle of the {LEGS[leg]} leg to plot")
     span = slice(cyc[0].start, cyc[-1].stop)
     t, fsm, events = trace["t"][span], trace["fsm"][span, leg], trace["events"][span, leg]
-    fig = Figure(figsize=(7, 6), layout="constrained")
+    fig = Figure(figsize=(8, 6.5), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     for i, (ax, name, n_states) in enumerate(zip(axes, FSM_NAMES, FSM_STATES, strict=True)):
         ax.plot(t, fsm[:, i], color="black", drawstyle="steps-post", linewidth=1.2)
@@ -130,11 +148,12 @@ def plot_fsm(trace: Trace, leg: int = 0, skip: int = 2, n_cycles: int = 2) -> Fi
                 markersize=7,
                 label=EVENT_LABELS[event],
             )
-        ax.set_yticks(range(1, n_states + 1))
+        ax.set_yticks(range(1, n_states + 1), STATE_LABELS[i], fontsize=7)
         ax.set_ylim(0.5, n_states + 0.5)
         ax.set_ylabel(f"{name} state")
     axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=3, fontsize=7, frameon=False)
     axes[-1].set_xlabel("time (s)")
+    fig.suptitle(f"state machines of the {LEGS[leg]} leg, {len(cyc)} steady cycles", fontsize=10)
     return fig
 
 
@@ -151,7 +170,20 @@ def plot_angles_torques(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) 
         },
     }
     sources = {"angle_deg": "Winter", "moment_nm_per_kg": "CGM2.3"}
-    fig, axes = _cycle_figure(3, 2, (9, 8), "model mean ± SD over gait cycles vs human mean ± SD")
+    n_cyc, speed = (
+        len(gait.cycles(trace, leg, skip, n)),
+        gait.gait_metrics(trace, None, skip, n)["speed"],
+    )
+    title = (
+        f"{LEGS[leg]} leg: model mean ± SD over {n_cyc} cycles at {speed:.2f} m/s vs human mean "
+        f"± SD\n(Winter: {reference.WINTER_SPEED} m/s, stride {reference.WINTER_STRIDE} s; "
+        "CGM2.3: spontaneous speed); dashed: toe off, model (black) and Winter (grey)"
+    )
+    fig, axes = _cycle_figure(3, 2, (9, 8.4), title)
+    to_model, to_human = toe_off_pct(trace, leg, skip, n), human_toe_off_pct()
+    for ax in axes.flat:
+        ax.axvline(to_human, color=HUMAN_STYLE["color"], linestyle="--", linewidth=1)
+        ax.axvline(to_model, color=MODEL_STYLE["color"], linestyle="--", linewidth=1)
     for col, kind in enumerate(refs):
         mean, sd = curves[kind]
         human = {**HUMAN_STYLE, "label": f"human ({sources[kind]})"}
@@ -162,6 +194,23 @@ def plot_angles_torques(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) 
             _cycle_axes(ax, ylabels[kind], titles[kind][joint])
         axes[0, col].legend(fontsize=8, frameon=False)
     return fig
+
+
+def toe_off_pct(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> float:
+    """The model's mean toe off, in % of its steady gait cycles (NaN if no cycle has one)."""
+    to = EVENTS.index("TO")
+    pct = []
+    for c in gait.cycles(trace, leg, skip, n):
+        hits = np.flatnonzero(trace["events"][c, leg, to])
+        if hits.size:
+            pct.append(100.0 * hits[0] / (c.stop - c.start - 1))
+    return float(np.mean(pct)) if pct else float("nan")
+
+
+def human_toe_off_pct() -> float:
+    """Winter's toe off: the first % after mid-cycle where the vertical GRF falls below 5 % BW."""
+    fy = reference.winter_grf()["y"][0]
+    return float(PCT[np.argmax((PCT > 40.0) & (fy < 0.05))])
 
 
 def _emg_bars(ax: Axes, unit: str, emg: Mapping[str, list[tuple[float, float]]], y: float) -> None:
@@ -180,17 +229,25 @@ def _emg_bars(ax: Axes, unit: str, emg: Mapping[str, list[tuple[float, float]]],
                     markersize=4,
                     solid_capstyle="butt",
                 )
-        ax.text(100.0, level, f" {muscle}", fontsize=7, va="center", color="tab:red")
+        name = reference.muscle_names().get(muscle, muscle)
+        ax.text(100.0, level, f" {name}", fontsize=7, va="center", color="tab:red")
 
 
 def plot_units(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> Figure:
     """Fig. 5: force/torque of the nine units, mean ± SD over cycles, with EMG on-periods."""
     mean, sd = gait.cycle_average(trace, gait.leg_signal("unit_force"), leg, skip, n)
     emg = reference.perry_emg()
-    title = "unit force/torque, mean ± SD over gait cycles; red bars: EMG on-periods (Perry 1992)"
-    fig, axes = _cycle_figure(3, 3, (11, 8), title)
+    n_cyc = len(gait.cycles(trace, leg, skip, n))
+    title = (
+        f"{LEGS[leg]} leg: unit force or torque, mean ± SD over {n_cyc} cycles (every unit pulls "
+        "one way: bands stop at 0)\nred bars: EMG on-periods (Perry 1992); dotted: 10 % of the "
+        "unit's peak, the threshold of its active period\nthe knee extensor and flexor and the "
+        "ankle dorsiflexor are rotary clutch springs (N·m), the others linear units (N)"
+    )
+    fig, axes = _cycle_figure(3, 3, (12, 8.4), title)
     for i, (ax, unit) in enumerate(zip(axes.flat, UNITS, strict=True)):
-        _mean_sd(ax, mean[:, i], sd[:, i], MODEL_STYLE)
+        _mean_sd(ax, mean[:, i], sd[:, i], MODEL_STYLE, floor=0.0)
+        ax.axhline(0.1 * float(np.max(mean[:, i])), color="black", linestyle=":", linewidth=0.8)
         top = float(np.max(mean[:, i] + sd[:, i]))
         _emg_bars(ax, unit, emg, 1.1 * top if top > 0.0 else 1.0)
         unit_symbol = "N·m" if unit in TORQUE_UNITS else "N"
@@ -202,13 +259,71 @@ def plot_units(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> Figure
     return fig
 
 
+def plot_grf(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> Figure:
+    """Ground reaction force of one foot (body weights) over the gait cycle vs Winter's."""
+    weight = float(trace["mass"]) * 9.81
+    human = reference.winter_grf()
+    n_cyc = len(gait.cycles(trace, leg, skip, n))
+    title = (
+        f"{LEGS[leg]} foot: ground reaction force, model mean ± SD over {n_cyc} cycles "
+        f"vs Winter ({reference.WINTER_SPEED} m/s); dashed: toe off"
+    )
+    fig, axes = _cycle_figure(2, 1, (7, 6), title)
+    for row, (axis, label) in enumerate((("y", "vertical"), ("x", "fore-aft (+ forward)"))):
+        k = "xy".index(axis)
+        mean, sd = gait.cycle_average(
+            trace, lambda tr, lg, k=k: tr["grf"][:, lg, k] / weight, leg, skip, n
+        )
+        ax = axes[row, 0]
+        _mean_sd(ax, *human[axis], {**HUMAN_STYLE, "label": "human (Winter)"})
+        _mean_sd(ax, mean, sd, MODEL_STYLE)
+        ax.axvline(human_toe_off_pct(), color=HUMAN_STYLE["color"], linestyle="--", linewidth=1)
+        ax.axvline(toe_off_pct(trace, leg, skip, n), color="black", linestyle="--", linewidth=1)
+        _cycle_axes(ax, "force (body weights)", f"{label} ground reaction force")
+    axes[0, 0].legend(fontsize=8, frameon=False)
+    return fig
+
+
+def plot_activation_power(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> Figure:
+    """Muscle activations (left) and joint powers (W/kg, right) over the gait cycle; the joint
+    powers against CGM2.3's."""
+    n_cyc = len(gait.cycles(trace, leg, skip, n))
+    title = (
+        f"{LEGS[leg]} leg, mean ± SD over {n_cyc} cycles: muscle activation (left) and "
+        "joint power, + generated (right; human: CGM2.3)"
+    )
+    fig, axes = _cycle_figure(3, 2, (9, 8), title)
+    act_mean, act_sd = gait.cycle_average(trace, gait.leg_signal("activation"), leg, skip, n)
+    mass = float(trace["mass"])
+
+    def power(tr: Trace, lg: int) -> np.ndarray:
+        """Joint torque x angular velocity per kg (the same sign convention: + is generated)."""
+        return tr["joint_torque"][:, lg] * tr["qvel"][:, 3 + 3 * lg : 6 + 3 * lg] / mass
+
+    pow_mean, pow_sd = gait.cycle_average(trace, power, leg, skip, n)
+    human = reference.cgm_powers()
+    for row, (muscle, joint) in enumerate(zip(MUSCLE_NAMES, PLOT_JOINTS, strict=True)):
+        i, j = MUSCLES.index(muscle), JOINTS.index(joint)
+        _mean_sd(axes[row, 0], act_mean[:, i], act_sd[:, i], MODEL_STYLE, floor=0.0)
+        _cycle_axes(axes[row, 0], "activation", MUSCLE_NAMES[muscle])
+        axes[row, 0].set_ylim(0.0, 1.05)
+        _mean_sd(axes[row, 1], *human[joint], {**HUMAN_STYLE, "label": "human (CGM2.3)"})
+        _mean_sd(axes[row, 1], pow_mean[:, j], pow_sd[:, j], MODEL_STYLE)
+        _cycle_axes(axes[row, 1], "power (W/kg)", f"{joint} power")
+    axes[0, 1].legend(fontsize=8, frameon=False)
+    return fig
+
+
 def animate(trace: Trace, path: str | Path, seconds: float = 10.0, fps: int = 20) -> None:
-    """Stick-figure GIF of the first `seconds` of walking, camera following the hip."""
+    """Stick-figure GIF (640 px wide) of the first `seconds` of walking, camera following the hip:
+    right leg blue, left orange, each foot's ground reaction force as an arrow from its centre of
+    pressure (1 m per body weight), gait events named as they happen."""
     t = trace["t"]
     stride = max(1, round(1.0 / (fps * float(trace["dt_sample"]))))
     frames = np.flatnonzero(t - t[0] <= seconds)[::stride]
     pts = stick_points(trace["qpos"][frames], float(trace["height"]))
-    fig = Figure(figsize=(4, 3.4), dpi=60, layout="constrained")
+    fig = Figure(figsize=(8, 6), dpi=80)
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.06, top=0.98)
     ax = fig.subplots()
     ax.set_aspect("equal")
     ax.set_ylim(-0.1, 1.1 * float(trace["height"]))
@@ -216,10 +331,21 @@ def animate(trace: Trace, path: str | Path, seconds: float = 10.0, fps: int = 20
     ground = np.arange(np.floor(pts["hip"][:, 0].min()) - 2.0, pts["hip"][:, 0].max() + 2.0, 0.5)
     ax.axhline(0.0, color="0.3", linewidth=1)
     ax.plot(ground, np.zeros_like(ground), "|", color="0.3", markersize=8)
-    (hat,) = ax.plot([], [], color="black", linewidth=4, solid_capstyle="round")
-    (head,) = ax.plot([], [], "o", color="black", markersize=12)
-    legs = [ax.plot([], [], color=c, linewidth=2.5)[0] for c in ("tab:blue", "tab:orange")]
-    clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=9)
+    (hat,) = ax.plot([], [], color="black", linewidth=5, solid_capstyle="round")
+    (head,) = ax.plot([], [], "o", color="black", markersize=16)
+    colours = ("tab:blue", "tab:orange")
+    legs = [
+        ax.plot([], [], color=c, linewidth=3, label=f"{leg} leg")[0]
+        for c, leg in zip(colours, LEGS, strict=True)
+    ]
+    weight = float(trace["mass"]) * 9.81
+    grf, cop = trace["grf"][frames] / weight, trace.get("cop_x")
+    arrows = [ax.plot([], [], color=c, linewidth=2, alpha=0.7)[0] for c in colours]
+    ax.legend(loc="upper right", fontsize=9, frameon=False)
+    clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=11)
+    said = ax.text(0.02, 0.88, "", transform=ax.transAxes, va="top", fontsize=10)
+    # the events of the samples between two frames, so none is skipped
+    events = np.logical_or.reduceat(trace["events"], frames, axis=0)
 
     def draw(k: int) -> None:
         hip, neck, vertex = pts["hip"][k], pts["neck"][k], pts["vertex"][k]
@@ -228,8 +354,18 @@ def animate(trace: Trace, path: str | Path, seconds: float = 10.0, fps: int = 20
         for lg, line in enumerate(legs):
             chain = [hip] + [pts[p][k, lg] for p in ("knee", "ankle", "heel", "toe", "ankle")]
             line.set_data(*np.array(chain).T)
-        ax.set_xlim(hip[0] - 1.0, hip[0] + 1.0)
+            x0 = np.nan if cop is None else cop[frames[k], lg]
+            arrows[lg].set_data([x0, x0 + grf[k, lg, 0]], [0.0, grf[k, lg, 1]])
+        ax.set_xlim(hip[0] - 1.2, hip[0] + 1.2)
         clock.set_text(f"t = {t[frames[k]]:.2f} s")
+        happened = [
+            f"{LEGS[lg]} {EVENT_LABELS[e]}"
+            for lg in range(2)
+            for i, e in enumerate(EVENTS)
+            if events[k, lg, i]
+        ]
+        if happened:
+            said.set_text(", ".join(happened))
 
     FuncAnimation(fig, draw, frames=len(frames)).save(str(path), writer=PillowWriter(fps=fps))
 

@@ -15,11 +15,26 @@ from typing import Any
 from walkopt import io
 from walkopt.analysis import gait
 from walkopt.analysis.export import FORCES, MOTION, write_opensim
-from walkopt.analysis.figures import animate, plot_angles_torques, plot_energy, plot_fsm, plot_units
+from walkopt.analysis.figures import (
+    animate,
+    plot_activation_power,
+    plot_angles_torques,
+    plot_energy,
+    plot_fsm,
+    plot_grf,
+    plot_units,
+)
 from walkopt.model.trace import load as load_trace
 from walkopt.model.vocab import JOINTS, UNITS
 
-FIGURES = ("fig3_fsm.png", "fig4_angles_torques.png", "fig5_units.png", "fig6_energy.png")
+FIGURES = (
+    "fig3_fsm.png",
+    "fig4_angles_torques.png",
+    "fig5_units.png",
+    "fig6_energy.png",
+    "fig7_grf.png",
+    "fig8_activation_power.png",
+)
 
 
 class ReportError(ValueError):
@@ -153,7 +168,14 @@ def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
     result = gait.summarize(trace, summary)
     out = run_dir / "report" if out is None else Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    plots = (plot_fsm, plot_angles_torques, plot_units, plot_energy)
+    plots = (
+        plot_fsm,
+        plot_angles_torques,
+        plot_units,
+        plot_energy,
+        plot_grf,
+        plot_activation_power,
+    )
     for name, plot in zip(FIGURES, plots, strict=True):
         plot(trace).savefig(out / name, dpi=110)
     animate(trace, out / "gait.gif")
