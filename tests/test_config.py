@@ -194,6 +194,33 @@ BAD = [
         "ga:\n  population: 8\nrefine:\n  top_k: 9\n",
         "refine.top_k: must be <= ga.population of the last stage (8), got 9",
     ),
+    ("simulation:\n  start_speed_factors: [2.0]\n", "simulation.start_speed_factors: every"),
+    ("pick:\n  half_timestep: yes please\n", "pick.half_timestep: expected true or false"),
+    ("pick:\n  half_timestep_tolerance: 0\n", "pick.half_timestep_tolerance: must be > 0.0"),
+    ("stages:\n  name: a\n", "stages: expected a list, got {'name': 'a'}"),
+    ("stages:\n  - ga:\n      generations: 2\n", "stages.0.name: Field required"),
+    ("stages:\n  - name: Fast\n", "stages.0.name: String should match pattern"),
+    ("stages:\n  - name: a\n  - name: a\n", "stages.1.name: 'a' is used twice"),
+    ("stages:\n  - name: refine\n", "stages.0.name: 'refine' is reserved"),
+    ("stages:\n  - name: a\n    colour: red\n", "stages.0.colour: unknown key"),
+    ("stages:\n  - name: a\n    ga: [1]\n", "stages.0.ga: expected a mapping, got [1]"),
+    ("stages:\n  - name: a\n    ga:\n      popsize: 8\n", "stages.0.ga.popsize: unknown key"),
+    (
+        "stages:\n  - name: a\n    ga:\n      population: 2\n",
+        "stages.0.ga.population: must be >= 4, got 2",
+    ),
+    (
+        "stages:\n  - name: a\n    simulation:\n      timestep_s: 1\n",
+        "stages.0.simulation.timestep_s: must be <= 0.005, got 1",
+    ),
+    (
+        "stages:\n  - name: a\n  - name: b\n    ga:\n      start: default\n",
+        "stages.1.ga.start: only the first stage takes a start",
+    ),
+    (
+        "stages:\n  - name: a\n    ga:\n      population: 8\nrefine:\n  top_k: 9\n",
+        "refine.top_k: must be <= ga.population of the last stage (8), got 9",
+    ),
 ]
 
 
