@@ -5,10 +5,11 @@
 problem: walking
 ga:
   start: default              # around the walking default set, not the literature set
+  algorithm: SAMR_GA          # self-adaptive mutation rates (docs/results.md: the GAs compared)
   population: 128
   init_std: 0.01              # the walking island is narrow: at 0.01 about 60 % of the start
                               # set's neighbours walk 10 cycles, at 0.04 about 10 %
-  mutation_std: 0.01          # the initial mutation std (GESMR adapts it per group)
+  mutation_std: 0.01          # the initial mutation std (adapted per member)
 cost:
   speed_range_m_s: [1.1, 1.4] # human walking speeds: 1 per m/s outside the band is added to c_mt
 stages:
