@@ -15,21 +15,10 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 RUNS = sorted(p.parent.name for p in EXAMPLES.glob("*_run/best_params.json"))
 
 
-KNOWN = {  # measured misses (docs/results.md), strict: a fix shows up as a failure to remove this
-    "example_run": "its speed changes by 2.9 % when the time step is halved",
-}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "run",
-    [
-        pytest.param(r, marks=pytest.mark.xfail(strict=True, reason=KNOWN[r])) if r in KNOWN else r
-        for r in RUNS
-    ],
-)
+@pytest.mark.parametrize("run", RUNS)
 def test_halving_the_time_step_keeps_the_gait(run):
-    cfg = config.load_config(EXAMPLES / run / "config.yaml")
+    cfg = config.load_config(EXAMPLES / run / "config.yaml").stage_configs()[-1][1]
     _assert_converged(cfg, params.load_json(EXAMPLES / run / "best_params.json"))
 
 

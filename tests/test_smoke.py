@@ -5,6 +5,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from walkopt import search
 from walkopt.model import params
@@ -12,7 +13,7 @@ from walkopt.model import params
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_smoke_config_runs_end_to_end(tmp_path):
+def test_smoke_config_runs_end_to_end(tmp_path, capsys):
     out = tmp_path / "smoke"
     assert search.main([str(ROOT / "configs" / "smoke.yaml"), "--out", str(out), "--quiet"]) == 0
     for name in ("config.yaml", "best_params.json", "history.csv", "trace.npz", "summary.json"):
@@ -36,3 +37,15 @@ def test_smoke_config_runs_end_to_end(tmp_path):
     assert all(t["label"].split("-")[0] in ("speed", "refine") for t in summary["picked_from"])
     trace = np.load(out / "trace.npz")
     assert trace["unit_force"].shape[1:] == (2, 9)
+
+    # the result reproduces: its config and parameters through walkopt.evaluate give its cost
+    # (the last stage's settings, with the speed band)
+    from walkopt import evaluate
+
+    code = evaluate.main(
+        ["--config", str(out / "config.yaml"), "--params", str(out / "best_params.json"), "--json"]
+    )
+    assert code == 0
+    again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert again["cost"] == pytest.approx(summary["cost"], rel=1e-6)
+    assert again["walked"] == summary["walked"]

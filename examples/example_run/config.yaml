@@ -11,19 +11,37 @@ simulation:
   start_speed_factors:
   - 1.0
 cost:
-  speed_range_m_s: null
+  speed_range_m_s:
+  - 1.1
+  - 1.4
   speed_weight: 1.0
 ga:
-  algorithm: GESMR_GA
-  population: 256
-  generations: 30
-  mutation_std: 0.05
+  algorithm: SAMR_GA
+  population: 128
+  generations: 50
+  mutation_std: 0.01
   start: default
-  init_std: 0.1
+  init_std: 0.01
   elite_ratio: 0.25
   seed: 0
+stages:
+- name: speed
+  simulation: {}
+  cost: {}
+  ga:
+    generations: 24
+- name: robust
+  simulation:
+    start_speed_factors:
+    - 0.95
+    - 1.0
+    - 1.05
+  cost: {}
+  ga:
+    generations: 10
+    init_std: 0.005
 refine:
-  method: smoothed
+  method: none
   iterations: 12
   top_k: 1
   learning_rate: 0.02
@@ -33,8 +51,10 @@ refine:
   seed: 0
 pick:
   candidates: 8
+  half_timestep: true
+  half_timestep_tolerance: 0.02
 output:
-  dir: ../../runs/default
+  dir: /work/runs/s0
   overwrite: false
 devices:
   count: 0

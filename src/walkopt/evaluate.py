@@ -2,8 +2,10 @@
 
 Runs one rollout of the full model and prints its metrics (with --json: one JSON object); --trace
 saves the per-step signals (joint angles and torques, every unit's force, activations, FSM states,
-gait events, ground forces) for `walkopt.report` / `walkopt.analysis`. Bad input is a one-line
-error and exit code 2.
+gait events, ground forces) for `walkopt.report` / `walkopt.analysis`. A config with stages is
+evaluated with its last stage's settings (those of the search's result), so a results folder's
+`config.yaml` and `best_params.json` reproduce its `summary.json`. Bad input is a one-line error
+and exit code 2.
 """
 
 from __future__ import annotations
@@ -71,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from walkopt.opt import walking
 
-    obj = walking.walking_objective(cfg)
+    obj = walking.walking_objective(cfg.stage_configs()[-1][1])  # a staged job's last stage
     x = np.asarray(params.to_normalized(physical), np.float32)
     m = obj.describe(x)
     if args.json:

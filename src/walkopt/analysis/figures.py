@@ -265,8 +265,8 @@ def plot_grf(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> Figure:
     human = reference.winter_grf()
     n_cyc = len(gait.cycles(trace, leg, skip, n))
     title = (
-        f"{LEGS[leg]} foot: ground reaction force, model mean ± SD over {n_cyc} cycles "
-        f"vs Winter ({reference.WINTER_SPEED} m/s); dashed: toe off"
+        f"{LEGS[leg]} foot: ground reaction force, model mean ± SD over {n_cyc} cycles\nvs "
+        f"Winter ({reference.WINTER_SPEED} m/s); dashed: toe off, model (black) and Winter (grey)"
     )
     fig, axes = _cycle_figure(2, 1, (7, 6), title)
     for row, (axis, label) in enumerate((("y", "vertical"), ("x", "fore-aft (+ forward)"))):
@@ -340,7 +340,10 @@ def animate(trace: Trace, path: str | Path, seconds: float = 10.0, fps: int = 20
     ]
     weight = float(trace["mass"]) * 9.81
     grf, cop = trace["grf"][frames] / weight, trace.get("cop_x")
-    arrows = [ax.plot([], [], color=c, linewidth=2, alpha=0.7)[0] for c in colours]
+    arrows = [
+        ax.plot([], [], color=c, linewidth=2.5, marker="o", markevery=[0], alpha=0.8)[0]
+        for c in colours
+    ]
     ax.legend(loc="upper right", fontsize=9, frameon=False)
     clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=11)
     said = ax.text(0.02, 0.88, "", transform=ax.transAxes, va="top", fontsize=10)
