@@ -78,6 +78,7 @@ def _parser() -> argparse.ArgumentParser:
     add("--skip-early", action="store_true", help="skip the early-termination measurement")
     add("--skip-grad", action="store_true", help="skip the gradient measurement")
     add("--skip-profile", action="store_true", help="skip the per-stage profile")
+    add("--profile-populations", type=int, nargs="+", help="populations of the per-stage profile")
     return parser
 
 
@@ -443,7 +444,9 @@ def main() -> None:
     gradient = None if args.skip_grad else bench_gradient(s, p, args.repeats)
     profile = []
     if not args.skip_profile:
-        sizes = PROFILE_POPULATIONS_QUICK if args.quick else PROFILE_POPULATIONS
+        sizes = args.profile_populations or (
+            PROFILE_POPULATIONS_QUICK if args.quick else PROFILE_POPULATIONS
+        )
         steps = min(PROFILE_STEPS, s.cfg.n_steps)
         profile = [bench_stages(s, p, P, steps, args.repeats) for P in sizes]
     one_device: list[dict] = []

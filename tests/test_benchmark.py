@@ -14,6 +14,7 @@ import pytest
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "rollouts.py"
 TINY = ["--populations", "1", "2", "--seconds", "0.05", "--repeats", "1", "--devices", "2"]
 N_STEPS = 100  # 0.05 s at dt = 0.5 ms
+STAGE_NAMES = ("sense", "ground", "gait", "actuate", "integrate", "account")
 
 
 def run_script(tmp_path: Path, *extra: str) -> tuple[dict, str]:
@@ -42,7 +43,9 @@ def check_rows(rows: list[dict]) -> None:
 
 
 def test_tiny_sweep_and_native_baseline(tmp_path):
-    doc, out = run_script(tmp_path, "--no-device-sweep", "--skip-early", "--skip-grad")
+    doc, out = run_script(
+        tmp_path, "--no-device-sweep", "--skip-early", "--skip-grad", "--skip-profile"
+    )
     required = {"devices", "native_c_steps_per_s", "results", "one_device"}
     required |= {"early_termination", "gradient"}
     assert required <= doc.keys()
@@ -56,13 +59,14 @@ def test_tiny_sweep_and_native_baseline(tmp_path):
     ratio = doc["results"][1]["steps_per_s"] / doc["native_c_steps_per_s"]
     assert doc["full_to_c_ratio"] == pytest.approx(ratio)
     assert doc["one_device"] == [] and doc["early_termination"] is None and doc["gradient"] is None
+    assert doc["profile"] == []
     assert "| population | rollouts/s | steps/s | compile s | ratio to C |" in out
     assert f"| 2 | {doc['results'][1]['rollouts_per_s']:.4g} |" in out
 
 
 @pytest.mark.slow
 def test_tiny_full_run(tmp_path):
-    doc, _ = run_script(tmp_path, "--early-population", "4")
+    doc, _ = run_script(tmp_path, "--early-population", "4", "--profile-populations", "2")
     check_rows(doc["results"])
     check_rows(doc["one_device"])
     assert not any(r["sharded"] for r in doc["one_device"])
@@ -77,3 +81,9 @@ def test_tiny_full_run(tmp_path):
     assert g["n_steps"] == N_STEPS and g["grad_finite"]
     assert g["ratio"] == pytest.approx(g["grad_s"] / g["forward_s"])
     assert g["grad_s"] > 0 and g["forward_s"] > 0
+    # the per-stage profile: the stages' times add up to the step's, per walker is per step / P
+    (prof,) = doc["profile"]
+    assert prof["population"] == 2 and list(prof["stage_us"]) == list(STAGE_NAMES)
+    assert sum(prof["stage_us"].values()) == pytest.approx(prof["step_us"])
+    assert prof["walker_step_us"] == pytest.approx(prof["step_us"] / 2)
+    assert prof["hlo_ops_per_step"] > 100
