@@ -20,6 +20,6 @@ refine:
   iterations: 2
   samples: 4                  # 9 rollouts a step
 pick:
-  candidates: 2               # each walker is also re-run at half the time step
+  candidates: 1               # the walker is also re-run at half the time step
 output:
   dir: ../runs/smoke

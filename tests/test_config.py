@@ -59,7 +59,7 @@ def test_shipped_configs_load():
 def test_every_shipped_config_loads_from_any_working_folder(monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)  # a config's paths (ga.start, output.dir): from its own folder
     loaded = {p.stem: load_config(p) for p in sorted((ROOT / "configs").glob("*.yaml"))}
-    assert {"default", "paper", "robust", "smoke"} <= set(loaded)
+    assert {"default", "paper", "smoke", "sphere"} <= set(loaded)
     for name, cfg in loaded.items():
         if cfg.ga.start.endswith(".json"):
             assert Path(cfg.ga.start).is_absolute() and Path(cfg.ga.start).is_file(), name
@@ -164,7 +164,8 @@ BAD = [
     ("ga:\n  population: true\n", "ga.population: expected an integer, got True"),
     ("ga:\n  population: 16.5\n", "ga.population: expected an integer, got 16.5"),
     ("ga:\n  population: 2\n", "ga.population: must be >= 4, got 2"),
-    ("simulation:\n  timestep_s: 0.01\n", "simulation.timestep_s: must be <= 0.005, got 0.01"),
+    ("simulation:\n  timestep_s: 0.01\n", "simulation.timestep_s: must be <= 0.0005, got 0.01"),
+    ("simulation:\n  timestep_s: 0.001\n", "simulation.timestep_s: must be <= 0.0005, got 0.001"),
     ("simulation:\n  timestep_s: 0\n", "simulation.timestep_s: must be > 0.0, got 0"),
     ("subject:\n  height_m: .nan\n", "subject.height_m: Input should be a finite number"),
     ("ga:\n  elite_ratio: 1.0\n", "ga.elite_ratio: must be < 1.0, got 1.0"),
@@ -211,7 +212,7 @@ BAD = [
     ),
     (
         "stages:\n  - name: a\n    simulation:\n      timestep_s: 1\n",
-        "stages.0.simulation.timestep_s: must be <= 0.005, got 1",
+        "stages.0.simulation.timestep_s: must be <= 0.0005, got 1",
     ),
     (
         "stages:\n  - name: a\n  - name: b\n    ga:\n      start: default\n",

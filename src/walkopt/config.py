@@ -67,7 +67,9 @@ class Subject(_Section):
 class Simulation(_Section):
     """Rollout settings."""
 
-    timestep_s: Number = Field(DEFAULT_DT, gt=0.0, le=0.005)
+    timestep_s: Number = Field(DEFAULT_DT, gt=0.0, le=DEFAULT_DT)
+    """At most the default 0.5 ms: the step at which walkers were shown to keep their gait when it
+    is halved (docs/results.md); at 1 ms walkers of the earlier model fell within 3 steps."""
     gait_cycles: int = Field(10, ge=1, le=100)
     time_limit_s: Number = Field(20.0, gt=0.0, le=600.0)
     hip_switch_event: Literal["max_knee_extension", "heel_strike"] = "max_knee_extension"
