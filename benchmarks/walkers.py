@@ -19,10 +19,11 @@ def add_inputs(ap: argparse.ArgumentParser) -> None:
 
 
 def read_inputs(args: argparse.Namespace, prog: str) -> tuple[config.Config, list[np.ndarray]]:
-    """The config and parameter sets; bad input exits 2 with one line naming the problem."""
+    """The config (a staged one's last stage, whose settings scored its result) and the parameter
+    sets; bad input exits 2 with one line naming the problem."""
     try:
         cfg = config.load_config(args.config) if args.config else config.parse_config({})
-        return cfg, [params.load_json(f) for f in args.files]
+        return cfg.last_stage(), [params.load_json(f) for f in args.files]
     except (config.ConfigError, params.ParamsError) as e:
         print(f"{prog}: error: {e}", file=sys.stderr)
         raise SystemExit(2) from None

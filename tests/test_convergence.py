@@ -18,7 +18,7 @@ RUNS = sorted(p.parent.name for p in EXAMPLES.glob("*_run/best_params.json"))
 @pytest.mark.slow
 @pytest.mark.parametrize("run", RUNS)
 def test_halving_the_time_step_keeps_the_gait(run):
-    cfg = config.load_config(EXAMPLES / run / "config.yaml").stage_configs()[-1][1]
+    cfg = config.load_config(EXAMPLES / run / "config.yaml").last_stage()
     _assert_converged(cfg, params.load_json(EXAMPLES / run / "best_params.json"))
 
 

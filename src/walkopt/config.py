@@ -225,13 +225,18 @@ class Config(_Section):
                     f"stages.{i}.ga.start: only the first stage takes a start; later stages "
                     "start from the previous stage's result"
                 )
-        last = self.stage_configs()[-1][1]
+        last = self.last_stage()
         if self.refine.top_k > last.ga.population:
             raise ValueError(
                 f"refine.top_k: must be <= ga.population of the last stage "
                 f"({last.ga.population}), got {self.refine.top_k}"
             )
         return self
+
+    def last_stage(self) -> Config:
+        """The settings of the last GA stage: those the search's result was scored and picked
+        with (the config itself when it has no stages)."""
+        return self.stage_configs()[-1][1]
 
     def stage_configs(self) -> tuple[tuple[str, Config], ...]:
         """(name, settings) of each GA stage: the top-level config with the stage's sections merged

@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from walkopt.opt import walking
 
-    obj = walking.walking_objective(cfg.stage_configs()[-1][1])  # a staged job's last stage
+    obj = walking.walking_objective(cfg.last_stage())
     x = np.asarray(params.to_normalized(physical), np.float32)
     m = obj.describe(x)
     if args.json:
