@@ -1,4 +1,4 @@
-"""Compare the evosax GAs on one objective for a fixed budget; prints a markdown table.
+"""Compare evosax strategies (the GAs, and CMA-ES, SNES, PGPE) on one objective for a fixed budget; prints a markdown table.
 
     python benchmarks/compare_ga.py                       # rastrigin, 19-D
     python benchmarks/compare_ga.py --problem sphere --generations 50
@@ -21,16 +21,16 @@ import time
 import jax
 
 from walkopt import io
-from walkopt.config import GA_ALGORITHMS, Config, load_config
+from walkopt.config import ES_ALGORITHMS, GA, GA_ALGORITHMS, Config, load_config
 from walkopt.opt import ga
 from walkopt.opt.problems import make_objective
 
 
-def run_once(objective, cfg) -> tuple[float, float]:
-    """(best cost, wall seconds) of one GA run."""
+def run_once(objective, cfg: GA) -> tuple[float, float]:
+    """(best cost, wall seconds) of one run."""
     start = time.perf_counter()
-    state = ga.init(jax.random.PRNGKey(cfg.ga.seed), objective, cfg.ga)
-    state = ga.evolve(state, objective.evaluate, cfg.ga.generations)
+    state = ga.init(jax.random.PRNGKey(cfg.seed), objective, cfg)
+    state = ga.evolve(state, objective.evaluate, cfg.generations)
     return float(state.best_cost), time.perf_counter() - start
 
 
@@ -46,7 +46,12 @@ def main() -> None:
     parser.add_argument("--mutation-std", type=float, default=0.05)
     parser.add_argument("--init-std", type=float, default=0.2)
     parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--algorithms", nargs="+", default=list(GA_ALGORITHMS))
+    parser.add_argument(
+        "--algorithms",
+        nargs="+",
+        default=list(GA_ALGORITHMS),
+        choices=GA_ALGORITHMS + ES_ALGORITHMS,
+    )
     parser.add_argument("--json", metavar="PATH", help="also write every run's result as JSON")
     args = parser.parse_args()
 
@@ -74,17 +79,16 @@ def main() -> None:
     for name in args.algorithms:
         costs, times = [], []
         for seed in range(args.seeds):
-            doc["ga"].update(algorithm=name, seed=seed)
-            run_cfg = Config.model_validate(doc)
-            cost, wall = run_once(objective, run_cfg)
+            cost, wall = run_once(
+                objective, GA.model_validate({**doc["ga"], "algorithm": name, "seed": seed})
+            )
             costs.append(cost)
             times.append(wall)
             runs.append({"algorithm": name, "seed": seed, "best_cost": cost, "wall_s": wall})
         steady = statistics.median(times[1:]) if len(times) > 1 else times[0]
         print(f"| {name} | {statistics.median(costs):.4g} | {max(costs):.4g} | {steady:.2f} |")
     if args.json:
-        doc["ga"].pop("algorithm")
-        doc["ga"].pop("seed")
+        del doc["ga"]["algorithm"], doc["ga"]["seed"]
         io.write_json(args.json, {"settings": doc, "x0_cost": x0_cost, "runs": runs})
 
 

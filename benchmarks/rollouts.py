@@ -1,7 +1,7 @@
 """Rollouts per second of the full walking model (JAX/MJX) against native MuJoCo C.
 
-    python benchmarks/rollouts.py                  # populations 1..1024 (CPU), 14 s rollouts
-    python benchmarks/rollouts.py --quick          # populations 1..256, 1 s rollouts, < 3 min
+    python benchmarks/rollouts.py                  # populations 1..4096 (CPU), 14 s rollouts
+    python benchmarks/rollouts.py --quick          # populations 1..4096, 1 s rollouts
     python benchmarks/rollouts.py --json bench.json --populations 256 --seconds 14 --repeats 3
     python benchmarks/rollouts.py --json bench.json  # on a GPU machine: populations 1..16384
 
@@ -21,6 +21,11 @@ Every figure is the median of --repeats runs after compilation; compile time is 
 - Per-stage profile (P = 1, 16, 256, 1024; --quick: 1 and 256): the time per step of each stage of
   `sim.step` (sense, ground, gait, actuate, integrate, account), from scans of the step cut after
   each stage, and the number of instructions in the step's optimized HLO.
+- Tail: one generation of each stage of the default job (`--tail-config`), chunk by chunk; the
+  share of its wall time spent while fewer than 10 % of its rollouts are still going.
+- Compile: the P = 256 rollout's trace + compile time in two fresh processes sharing a new
+  persistent compilation cache (cold, then cached).
+- Targets: each goal of the performance issue with its measured value and whether it is met.
 Memory: the increase of the process's peak RSS during a measurement (0 when below an earlier peak)
 and XLA's compiled temporary buffer size.
 
@@ -48,9 +53,9 @@ from typing import Any
 
 from walkopt.search import set_device_flags
 
-POPULATIONS_CPU = (1, 16, 64, 256, 1024)
+POPULATIONS_CPU = (1, 16, 64, 256, 1024, 4096)
 POPULATIONS_GPU = (1, 16, 64, 256, 1024, 4096, 16384)
-POPULATIONS_QUICK = (1, 16, 64, 256)
+POPULATIONS_QUICK = (1, 16, 64, 256, 1024, 4096)
 PROFILE_POPULATIONS, PROFILE_POPULATIONS_QUICK = (1, 16, 256, 1024), (1, 256)
 PROFILE_STEPS = 500
 REFERENCE_POPULATION = 256  # population of the native C comparison and the headline ratio
@@ -59,6 +64,25 @@ REPEATS, REPEATS_QUICK = 3, 2
 EARLY_POPULATION = 256
 EARLY_SPREAD = 0.1  # std of the normalized random walkers around the literature set
 SEED = 0
+TAIL_CONFIG = "configs/default.yaml"
+TAIL_LIVE = 0.1  # "the tail": the part of a generation when fewer than this share is still going
+TARGETS = {  # issue goals: (value key, goal, "min" = at least / "max" = at most)
+    "rollouts_per_s_14s_P256": (30.0, "min"),
+    "full_to_c_ratio": (0.5, "min"),
+    "gradient_to_forward": (5.0, "max"),
+    "compile_cold_s": (60.0, "max"),
+    "compile_cached_s": (10.0, "max"),
+    "gpu_steps_per_s": (1.0e6, "min"),
+}
+ONLY_SWEEP = [  # flags of a subprocess that measures the population sweep alone
+    "--no-device-sweep",
+    "--skip-native",
+    "--skip-early",
+    "--skip-grad",
+    "--skip-profile",
+    "--skip-compile",
+    "--skip-tail",
+]
 DEVICE_FLAG = re.compile(r"--xla_force_host_platform_device_count=\S+")
 
 
@@ -79,6 +103,10 @@ def _parser() -> argparse.ArgumentParser:
     add("--skip-grad", action="store_true", help="skip the gradient measurement")
     add("--skip-profile", action="store_true", help="skip the per-stage profile")
     add("--profile-populations", type=int, nargs="+", help="populations of the per-stage profile")
+    add("--skip-compile", action="store_true", help="skip the cold / cached compile measurement")
+    add("--skip-tail", action="store_true", help="skip the default job's generation tail")
+    add("--tail-config", default=TAIL_CONFIG, help="staged config of the tail measurement")
+    add("--cache-dir", help="use jax's persistent compilation cache in this folder")
     return parser
 
 
@@ -322,28 +350,114 @@ def _hlo_ops(fn: Any, *example: Any) -> int:
     )
 
 
+def sweep_subprocess(
+    args: argparse.Namespace, populations: list[int], extra: list[str], env: dict | None = None
+) -> list[dict]:
+    """The population sweep alone, run in a fresh process with `extra` flags."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "sweep.json"
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--json", str(path), *ONLY_SWEEP]
+        cmd += ["--populations", *map(str, populations)]
+        cmd += ["--seconds", str(args.seconds), "--repeats", str(args.repeats), *extra]
+        cmd += ["--params", args.params] if args.params else []
+        done = subprocess.run(cmd, check=False, env=env, capture_output=True, text=True)
+        if done.returncode:
+            sys.exit(f"benchmark subprocess {' '.join(extra)} failed:\n{done.stderr[-2000:]}")
+        return json.loads(path.read_text())["results"]
+
+
 def one_device_sweep(args: argparse.Namespace, populations: list[int], gpu: bool) -> list[dict]:
     """The population sweep re-run in a subprocess that has a single device."""
     env = dict(os.environ, XLA_FLAGS=DEVICE_FLAG.sub("", os.environ.get("XLA_FLAGS", "")).strip())
     if gpu:
         env["CUDA_VISIBLE_DEVICES"] = env.get("CUDA_VISIBLE_DEVICES", "0").split(",")[0]
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "one_device.json"
-        cmd = [sys.executable, str(Path(__file__).resolve()), "--devices", "1", "--json", str(path)]
-        cmd += ["--populations", *map(str, populations)]
-        cmd += ["--seconds", str(args.seconds), "--repeats", str(args.repeats)]
-        cmd += [
-            "--no-device-sweep",
-            "--skip-native",
-            "--skip-early",
-            "--skip-grad",
-            "--skip-profile",
-        ]
-        cmd += ["--params", args.params] if args.params else []
-        done = subprocess.run(cmd, check=False, env=env, capture_output=True, text=True)
-        if done.returncode:
-            sys.exit(f"one-device run failed:\n{done.stderr[-2000:]}")
-        return json.loads(path.read_text())["results"]
+    return sweep_subprocess(args, populations, ["--devices", "1"], env)
+
+
+def bench_compile(args: argparse.Namespace, population: int) -> dict[str, Any]:
+    """Trace + compile seconds of the population's rollout in two fresh processes sharing a new
+    persistent compilation cache: the first compiles (cold), the second reads the cache."""
+    with tempfile.TemporaryDirectory() as cache:
+        extra = ["--cache-dir", cache, "--devices", str(args.devices)]
+        cold, cached = (sweep_subprocess(args, [population], extra)[0] for _ in range(2))
+    return {"population": population, "cold_s": cold["compile_s"], "cached_s": cached["compile_s"]}
+
+
+def bench_tail(config: str) -> list[dict[str, Any]]:
+    """Per GA stage of a staged config: one generation's wall time, and the share of it spent while
+    fewer than TAIL_LIVE of its rollouts are still going.
+
+    The population is the stage's, drawn around the first stage's start with the stage's
+    init_std (a later stage really starts around the previous one's best); all its rollouts
+    (candidates x start speeds) run in one compacting batch, as in the search. A first generation
+    compiles the batch shapes; the second is timed, chunk by chunk.
+    """
+    import numpy as np
+
+    from walkopt.config import load_config
+    from walkopt.model import params
+    from walkopt.opt import walking
+
+    stages = load_config(config).stage_configs()
+    x0 = np.asarray(params.to_normalized(walking.start_point(stages[0][1])))
+    rng = np.random.default_rng(SEED)
+    out = []
+    for name, cfg in stages:
+        runner = walking.batch_runner(cfg)
+        factors = np.asarray(cfg.simulation.start_speed_factors, np.float32)
+
+        def population(cfg: Any = cfg) -> np.ndarray:
+            z = rng.standard_normal((cfg.ga.population, params.DIM))
+            return np.asarray(params.to_physical(np.clip(x0 + cfg.ga.init_std * z, 0, 1)), "f4")
+
+        walking.worst_case(runner, population(), factors)
+        marks: list[tuple[float, int, int]] = []
+
+        def mark(live: int, size: int, marks: list = marks) -> None:
+            marks.append((time.perf_counter(), live, size))
+
+        start = time.perf_counter()
+        m = walking.worst_case(runner, population(), factors, mark)
+        end = time.perf_counter()
+        ends = [t for t, _, _ in marks[1:]] + [end]
+        tail = sum(e - t for (t, live, size), e in zip(marks, ends) if live < TAIL_LIVE * size)
+        out.append(
+            {
+                "stage": name,
+                "candidates": cfg.ga.population,
+                "rollouts": cfg.ga.population * len(factors),
+                "generation_s": end - start,
+                "tail_s": tail,
+                "tail_share": tail / (end - start),
+                "chunks": len(marks),
+                "walked_fraction": float(np.mean(m["walked"])),
+            }
+        )
+    return out
+
+
+def targets(doc: dict[str, Any]) -> dict[str, Any]:
+    """Each goal with its measured value (None: not measured here) and whether it is met."""
+    ref = next((r for r in doc["results"] if r["population"] == doc["ratio_population"]), None)
+    steps_14s = 14.0 / doc["dt"]
+    values = {
+        "rollouts_per_s_14s_P256": (
+            ref["steps_per_s"] / steps_14s if ref and ref["population"] == 256 else None
+        ),
+        "full_to_c_ratio": doc["full_to_c_ratio"],
+        "gradient_to_forward": doc["gradient"]["ratio"] if doc["gradient"] else None,
+        "compile_cold_s": doc["compile"]["cold_s"] if doc["compile"] else None,
+        "compile_cached_s": doc["compile"]["cached_s"] if doc["compile"] else None,
+        "gpu_steps_per_s": (
+            max(r["steps_per_s"] for r in doc["results"]) if doc["backend"] == "gpu" else None
+        ),
+    }
+    out = {}
+    for key, (goal, kind) in TARGETS.items():
+        v = values[key]
+        met = None if v is None else (v >= goal if kind == "min" else v <= goal)
+        out[key] = {"value": v, "goal": goal, "kind": kind, "met": met}
+    return out
 
 
 def _mib(n: int | None) -> str:
@@ -404,6 +518,19 @@ def report(doc: dict[str, Any]) -> None:
                 f"| {r['population']} | {cells} | {r['step_us']:.0f} | "
                 f"{r['walker_step_us']:.2f} | {r['hlo_ops_per_step']} |"
             )
+    for t in doc["tail"]:
+        print(
+            f"\ngeneration tail, stage {t['stage']} ({t['candidates']} candidates, {t['rollouts']} "
+            f"rollouts): {t['generation_s']:.1f} s, of which {t['tail_s']:.1f} s "
+            f"({t['tail_share']:.0%}) with fewer than {TAIL_LIVE:.0%} still going; "
+            f"{t['walked_fraction']:.0%} walked"
+        )
+    c = doc["compile"]
+    if c:
+        print(
+            f"\ncompile of the P = {c['population']} rollout in a fresh process: cold "
+            f"{c['cold_s']:.1f} s, from the persistent cache {c['cached_s']:.1f} s"
+        )
     g = doc["gradient"]
     if g:
         print(
@@ -412,6 +539,15 @@ def report(doc: dict[str, Any]) -> None:
             f"{g['forward_compile_s']:.1f} s; XLA temp {_mib(g['grad_temp_bytes'])} / "
             f"{_mib(g['forward_temp_bytes'])} MiB; finite: {g['grad_finite']}"
         )
+
+
+def _print_targets(doc: dict[str, Any]) -> None:
+    print("\n| target | goal | measured | met |\n|---|---|---|---|")
+    for key, t in doc["targets"].items():
+        goal = f"{'>=' if t['kind'] == 'min' else '<='} {t['goal']:g}"
+        value = "not measured" if t["value"] is None else f"{t['value']:.4g}"
+        met = "n/a" if t["met"] is None else ("yes" if t["met"] else "no")
+        print(f"| {key} | {goal} | {value} | {met} |")
 
 
 def main() -> None:
@@ -423,6 +559,8 @@ def main() -> None:
 
     from walkopt.model import params, sim
 
+    if args.cache_dir:
+        jax.config.update("jax_compilation_cache_dir", args.cache_dir)
     gpu = jax.default_backend() == "gpu"
     populations = args.populations or list(
         POPULATIONS_QUICK if args.quick else POPULATIONS_GPU if gpu else POPULATIONS_CPU
@@ -449,6 +587,8 @@ def main() -> None:
         )
         steps = min(PROFILE_STEPS, s.cfg.n_steps)
         profile = [bench_stages(s, p, P, steps, args.repeats) for P in sizes]
+    tail = [] if args.skip_tail else bench_tail(args.tail_config)
+    compiled = None if args.skip_compile else bench_compile(args, reference)
     one_device: list[dict] = []
     if not args.no_device_sweep:
         swept = [reference] if args.quick else populations
@@ -472,8 +612,12 @@ def main() -> None:
         "early_termination": early,
         "gradient": gradient,
         "profile": profile,
+        "tail": tail,
+        "compile": compiled,
     }
+    doc["targets"] = targets(doc)
     report(doc)
+    _print_targets(doc)
     if args.json:
         Path(args.json).write_text(json.dumps(doc, indent=2))
 

@@ -139,6 +139,12 @@ def test_exponent_without_dot_is_a_number(tmp_path):
     assert cfg.ga.mutation_std == 0.01
 
 
+def test_a_later_stage_may_use_a_distribution_strategy(tmp_path):
+    text = "stages:\n  - name: a\n  - name: b\n    ga:\n      algorithm: CMA_ES\n"
+    cfg = load_config(write(tmp_path, text))
+    assert [c.ga.algorithm for _, c in cfg.stage_configs()] == ["GESMR_GA", "CMA_ES"]
+
+
 def test_yaml_round_trip():
     cfg = parse_config({"problem": "sphere", "ga": {"population": 12, "algorithm": "SAMR_GA"}})
     assert parse_config(yaml.safe_load(cfg.to_yaml())) == cfg
@@ -187,6 +193,12 @@ BAD = [
     ("cost:\n  speed_weight: -1\n", "cost.speed_weight: must be >= 0.0, got -1"),
     ("cost:\n  speed: 1.2\n", "cost.speed: unknown key"),
     ("pick:\n  candidates: 0\n", "pick.candidates: must be >= 1, got 0"),
+    ("ga:\n  algorithm: CMA_ES\n", "ga.algorithm: the first stage must be a GA"),
+    (
+        "stages:\n  - name: a\n    ga:\n      algorithm: SNES\n",
+        "stages.0.ga.algorithm: the first stage must be a GA",
+    ),
+    ("ga:\n  algorithm: CMAES\n", "ga.algorithm: must be 'SimpleGA'"),
     ("ga: 5\n", "ga: expected a mapping, got 5"),
     ("output:\n  overwrite: maybe\n", "output.overwrite: expected true or false, got 'maybe'"),
     ("- 1\n- 2\n", "expected a mapping at the top level, got list"),

@@ -71,3 +71,43 @@ def test_smooth_gives_mass_matrix_bias_and_com_of_mujoco_c() -> None:
     np.testing.assert_allclose(np.asarray(mjx.full_m(mx, d)), full, rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(np.asarray(d.qfrc_bias), data.qfrc_bias, rtol=1e-4, atol=1e-3)
     np.testing.assert_allclose(np.asarray(d.subtree_com[1]), data.subtree_com[1], atol=1e-6)
+
+
+def test_spd_solve_matches_numpy_on_random_and_full_damping_systems() -> None:
+    """The unrolled Cholesky solve against float64 numpy: random SPD 9 x 9 systems, and the body's
+    own mass matrix plus a dense damping block (a ground contact's J^T c J)."""
+    rng = np.random.default_rng(0)
+    mats = []
+    for _ in range(20):
+        g = rng.standard_normal((9, 9))
+        mats.append(g @ g.T + 0.1 * np.eye(9))
+    model = body.mj_model()
+    data = mujoco.MjData(model)
+    data.qpos[:] = QPOS0
+    mujoco.mj_forward(model, data)
+    full = np.zeros((9, 9))
+    mujoco.mj_fullM(model, data, full)
+    jac = rng.standard_normal((2, 9))
+    mats.append(full + 5e-4 * jac.T @ np.diag([2e4, 3e3]) @ jac)
+    a = np.stack(mats)
+    b = rng.standard_normal((len(mats), 9))
+    x = jax.jit(jax.vmap(dynamics.spd_solve))(
+        jnp.asarray(a, jnp.float32), jnp.asarray(b, jnp.float32)
+    )
+    want = np.linalg.solve(a, b[..., None])[..., 0]
+    scale = np.abs(want).max(-1, keepdims=True)
+    np.testing.assert_array_less(np.abs(np.asarray(x) - want) / scale, 1e-4)
+
+
+def test_the_step_calls_no_lapack() -> None:
+    """The batched step has no LAPACK custom call: on CPU those split a batch over the intra-op
+    thread pool, which with one host device per core deadlocks large batches (512 walkers per
+    device on 2 cores)."""
+    from walkopt.model import params, sim, start
+
+    s = sim.build(sim.SimConfig(time_limit=0.01))
+    p = jnp.tile(jnp.asarray(params.defaults(), jnp.float32), (4, 1))
+    states = jax.vmap(lambda q: start.init(s, params.Params.from_vector(q)))(p)
+    step = jax.vmap(lambda st, q: sim.step(s, st, params.Params.from_vector(q))[0])
+    text = jax.jit(step).lower(states, p).compile().as_text()
+    assert "custom-call(" not in text and "custom_call_target" not in text

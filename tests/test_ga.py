@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from walkopt.config import GA, GA_ALGORITHMS
+from walkopt.config import ES_ALGORITHMS, GA, GA_ALGORITHMS
 from walkopt.opt import ga
 from walkopt.opt.objective import FALL_COST, sanitize
 from walkopt.opt.synthetic import rastrigin, sphere
@@ -54,6 +54,21 @@ def test_ga_solves_sphere():
     assert float(SPHERE.evaluate(state.best_x[None])["cost"][0]) == pytest.approx(
         float(state.best_cost), rel=1e-5
     )
+
+
+@pytest.mark.parametrize("algorithm", ES_ALGORITHMS)
+def test_distribution_strategies_solve_sphere(algorithm):
+    # from 0.5 in every coordinate (cost 0.76) to the minimum at 0.3: at least 100x lower within
+    # 80 generations of 32; the best so far never increases and is a point that was evaluated
+    state = run(SPHERE, algorithm=algorithm, population=32, generations=80, mutation_std=0.1)
+    assert float(state.best_cost) < 0.0076
+    assert float(SPHERE.evaluate(state.best_x[None])["cost"][0]) == pytest.approx(
+        float(state.best_cost), rel=1e-5
+    )
+    # a distribution is told only its own samples: the told population is the asked one, clipped
+    x, asked = ga._ask(state)
+    told, _ = ga._tell(asked, x, SPHERE.evaluate(x)["cost"], SPHERE.evaluate(x)["walked"])
+    np.testing.assert_array_equal(told.x, x)
 
 
 def test_ga_improves_rastrigin_clearly():

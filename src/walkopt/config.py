@@ -46,7 +46,10 @@ def _list_as_tuple(value: Any) -> Any:
 
 Number = Annotated[float, BeforeValidator(_yaml_exponent)]
 GAAlgorithm = Literal["SimpleGA", "MR15_GA", "SAMR_GA", "GESMR_GA"]
+ESAlgorithm = Literal["CMA_ES", "Sep_CMA_ES", "SNES", "PGPE"]
 GA_ALGORITHMS: tuple[str, ...] = get_args(GAAlgorithm)
+ES_ALGORITHMS: tuple[str, ...] = get_args(ESAlgorithm)
+"""Distribution-based evosax strategies: allowed in the stages after the first (a GA)."""
 
 
 class ConfigError(ValueError):
@@ -89,9 +92,11 @@ class Simulation(_Section):
 
 
 class GA(_Section):
-    """Genetic algorithm (evosax) settings; the box is the normalized [0, 1]^dim."""
+    """Evolution (evosax) settings; the box is the normalized [0, 1]^dim."""
 
-    algorithm: GAAlgorithm = "GESMR_GA"
+    algorithm: Literal[GA_ALGORITHMS + ES_ALGORITHMS] = "GESMR_GA"  # type: ignore[valid-type]
+    """A GA; a later stage may also name a distribution-based strategy (`ES_ALGORITHMS`), whose
+    initial std is `mutation_std` and whose other settings are evosax's defaults."""
     population: int = Field(256, ge=4, le=1_000_000)
     generations: int = Field(50, ge=1, le=1_000_000)
     mutation_std: Number = Field(0.05, gt=0.0, le=1.0)
@@ -215,6 +220,13 @@ class Config(_Section):
     def _consistent(self, info: ValidationInfo) -> Config:
         if info.context == _STAGE:  # a stage's settings: checked as part of the whole config
             return self
+        first = self.stage_configs()[0]
+        if first[1].ga.algorithm in ES_ALGORITHMS:
+            where = "stages.0.ga.algorithm" if self.stages else "ga.algorithm"
+            raise ValueError(
+                f"{where}: the first stage must be a GA ({', '.join(GA_ALGORITHMS)}), "
+                f"got {first[1].ga.algorithm!r}"
+            )
         names = [s.name for s in self.stages]
         for i, name in enumerate(names):
             if name in RESERVED_STAGE_NAMES or name in names[:i]:

@@ -1,10 +1,12 @@
-"""The evolution stage: an evosax genetic algorithm in the normalized box.
+"""The evolution stage: an evosax genetic algorithm (or, after the first stage, a
+distribution-based strategy) in the normalized box.
 
 evosax minimizes and has no bounds: each generation asks, clips to [0, 1], evaluates, sanitizes
 (NaN/Inf -> FALL_COST) and tells the clipped population; asking and telling are one compiled call
-each, compiled once per configuration. evosax's SimpleGA is not elitist, so the
-best point so far is kept in `GAState` and re-injected in place of the worst member whenever the
-new generation found nothing better; the best cost therefore never increases.
+each, compiled once per configuration. The best point so far is kept in `GAState`, so the best
+cost never increases. evosax's SimpleGA is not elitist, so for the GAs that point is re-injected
+in place of the worst member whenever the new generation found nothing better; a distribution
+(CMA-ES, SNES, PGPE) is told only its own samples, its mean starting at the best initial member.
 """
 
 from __future__ import annotations
@@ -18,8 +20,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
-from evosax.algorithms import GESMR_GA, MR15_GA, SAMR_GA, SimpleGA
+from evosax.algorithms import (
+    CMA_ES,
+    GESMR_GA,
+    MR15_GA,
+    PGPE,
+    SAMR_GA,
+    SNES,
+    Sep_CMA_ES,
+    SimpleGA,
+)
 from evosax.algorithms.base import EvolutionaryAlgorithm
+from evosax.algorithms.distribution_based.base import DistributionBasedAlgorithm
 from flax import struct
 
 from walkopt.config import GA
@@ -39,6 +51,9 @@ class GAState:
     key: jax.Array
     best_x: jax.Array
     best_cost: jax.Array
+    x: jax.Array
+    """The last population told, [P, dim], and its sanitized costs `cost` [P]."""
+    cost: jax.Array
     generation: jax.Array
     algorithm: EvolutionaryAlgorithm = struct.field(pytree_node=False)
 
@@ -75,10 +90,19 @@ def _algorithm(
         )
     elif name == "GESMR_GA":
         algorithm = GESMR_GA(population, solution, num_groups=gesmr_groups(population))
+    elif name in DISTRIBUTIONS:
+        return DISTRIBUTIONS[name](population, solution)  # evosax's own elite ratio and rates
     else:
         algorithm = {"MR15_GA": MR15_GA, "SAMR_GA": SAMR_GA}[name](population, solution)
     algorithm.elite_ratio = elite_ratio
     return algorithm
+
+
+DISTRIBUTIONS = {"CMA_ES": CMA_ES, "Sep_CMA_ES": Sep_CMA_ES, "SNES": SNES, "PGPE": PGPE}
+
+
+def _is_distribution(algorithm: EvolutionaryAlgorithm) -> bool:
+    return isinstance(algorithm, DistributionBasedAlgorithm)
 
 
 def _strong(tree: Any) -> Any:
@@ -90,14 +114,19 @@ def _assemble(key: jax.Array, cfg: GA, x: jax.Array, cost: jax.Array, dim: int) 
     """GAState from an evaluated population `x` [P, dim] with sanitized `cost` [P]."""
     key, k_es = jax.random.split(key)
     algorithm, params = make_algorithm(cfg, dim)
-    es_state = algorithm.init(k_es, x, cost, params)
     best = jnp.argmin(cost)
+    if _is_distribution(algorithm):
+        es_state = algorithm.init(k_es, x[best], params)
+    else:
+        es_state = algorithm.init(k_es, x, cost, params)
     state = GAState(
         es_state=es_state,
         es_params=params,
         key=key,
         best_x=x[best],
         best_cost=cost[best],
+        x=x,
+        cost=cost,
         generation=jnp.asarray(0, jnp.int32),
         algorithm=algorithm,
     )
@@ -143,15 +172,18 @@ def _ask(state: GAState) -> tuple[jax.Array, GAState]:
 def _tell(
     state: GAState, x: jax.Array, raw_cost: jax.Array, raw_walked: jax.Array
 ) -> tuple[GAState, dict[str, jax.Array]]:
-    """Sanitize, re-inject the best so far in place of the worst if nothing beat it, tell."""
+    """Sanitize; for a GA, re-inject the best so far in place of the worst if nothing beat it;
+    tell."""
     key, k_tell = jax.random.split(state.key)
     cost = sanitize(raw_cost)
     walked = raw_walked & jnp.isfinite(raw_cost)
 
     best, worst = jnp.argmin(cost), jnp.argmax(cost)
     keep_old = state.best_cost < cost[best]
-    x_told = x.at[worst].set(jnp.where(keep_old, state.best_x, x[worst]))
-    cost_told = cost.at[worst].set(jnp.where(keep_old, state.best_cost, cost[worst]))
+    x_told, cost_told = x, cost
+    if not _is_distribution(state.algorithm):
+        x_told = x.at[worst].set(jnp.where(keep_old, state.best_x, x[worst]))
+        cost_told = cost.at[worst].set(jnp.where(keep_old, state.best_cost, cost[worst]))
     es_state, _ = state.algorithm.tell(k_tell, x_told, cost_told, state.es_state, state.es_params)
 
     state = state.replace(
@@ -159,6 +191,8 @@ def _tell(
         key=key,
         best_x=jnp.where(keep_old, state.best_x, x[best]),
         best_cost=jnp.minimum(state.best_cost, cost[best]),
+        x=x_told,
+        cost=cost_told,
         generation=state.generation + 1,
     )
     info = {
@@ -199,11 +233,9 @@ def evolve(
 
 def top_candidates(state: GAState, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Up to k distinct points, best first, and their costs: the best so far, then the population."""
-    order = np.argsort(np.asarray(state.es_state.fitness), kind="stable")
-    pool = np.concatenate(
-        [np.asarray(state.best_x)[None], np.asarray(state.es_state.population)[order]]
-    )
-    costs = np.concatenate([[float(state.best_cost)], np.asarray(state.es_state.fitness)[order]])
+    order = np.argsort(np.asarray(state.cost), kind="stable")
+    pool = np.concatenate([np.asarray(state.best_x)[None], np.asarray(state.x)[order]])
+    costs = np.concatenate([[float(state.best_cost)], np.asarray(state.cost)[order]])
     _, first = np.unique(pool, axis=0, return_index=True)
     keep = np.sort(first)[:k]
     return pool[keep], costs[keep]

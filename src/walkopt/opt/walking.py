@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
@@ -131,10 +132,15 @@ class BatchRunner:
         return min(full, max(self.min_bucket, jax.device_count(), power))
 
     def run(
-        self, p: np.ndarray, compact: bool = True, speed: np.ndarray | None = None
+        self,
+        p: np.ndarray,
+        compact: bool = True,
+        speed: np.ndarray | None = None,
+        on_chunk: Callable[[int, int], None] | None = None,
     ) -> tuple[State, dict[str, np.ndarray]]:
         """Roll out physical parameters p [P, 19] (start velocities scaled by speed [P], default 1)
-        to the time limit; returns states and metrics.
+        to the time limit; returns states and metrics. `on_chunk(live, size)`, if given, is called
+        before each chunk with the number of walkers still going (and once with 0 if all stop).
 
         On CPU a population larger than `CPU_BATCH_PER_DEVICE` per device runs as consecutive
         batches of that size: with 2 host devices on 2 cores, a batch of 1024 (512 per device)
@@ -146,7 +152,7 @@ class BatchRunner:
         limit = CPU_BATCH_PER_DEVICE * jax.device_count()
         if jax.default_backend() == "cpu" and size > limit:
             parts = [
-                self.run(p[i : i + limit], compact, speed[i : i + limit])
+                self.run(p[i : i + limit], compact, speed[i : i + limit], on_chunk)
                 for i in range(0, size, limit)
             ]
             st = jax.tree.map(lambda *x: jnp.concatenate(x), *(part[0] for part in parts))
@@ -161,6 +167,8 @@ class BatchRunner:
             m = st.metrics
             live = np.flatnonzero(~np.asarray(m.fallen) & ~np.asarray(m.done))
             live = live[live < size]
+            if on_chunk is not None:
+                on_chunk(live.size, size)
             if live.size == 0:
                 break
             if not compact:
@@ -180,11 +188,17 @@ def batch_runner(cfg: Config) -> BatchRunner:
     return BatchRunner(s, max(1, round(float(cfg.simulation.chunk_s) / s.cfg.dt)), speed_band(cfg))
 
 
-def worst_case(runner: BatchRunner, p: np.ndarray, factors: np.ndarray) -> dict[str, np.ndarray]:
-    """Metrics of each candidate p [P, 19] from its worst (highest-cost) start of `factors` [K]."""
+def worst_case(
+    runner: BatchRunner,
+    p: np.ndarray,
+    factors: np.ndarray,
+    on_chunk: Callable[[int, int], None] | None = None,
+) -> dict[str, np.ndarray]:
+    """Metrics of each candidate p [P, 19] from its worst (highest-cost) start of `factors` [K]
+    (all P x K rollouts in one batch)."""
     p = np.asarray(p, np.float32)
     n, k = p.shape[0], len(factors)
-    _, m = runner.run(np.repeat(p, k, 0), speed=np.tile(factors, n))
+    _, m = runner.run(np.repeat(p, k, 0), speed=np.tile(factors, n), on_chunk=on_chunk)
     worst = np.arange(n) * k + m["cost"].reshape(n, k).argmax(-1)
     return {key: v[worst] for key, v in m.items()}
 
