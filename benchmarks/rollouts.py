@@ -8,7 +8,9 @@
 Every figure is the median of --repeats runs after compilation; compile time is reported apart.
 - Full model: `jax.jit(jax.vmap(sim.rollout))` of --seconds simulated time (14 s ~ 10 gait cycles
   at the paper's 1.43 s stride; 28000 steps at dt = 0.5 ms) for each population, the batch split
-  over all devices when their number divides it. A walker that falls is frozen but still computed,
+  over all devices when their number divides it. On CPU a population above
+  `CPU_BATCH_PER_DEVICE` (256) per device runs as consecutive batches of that size, as in the
+  search (`batches`; a single batch of 512 per device deadlocks in LAPACK's batched LU). A walker that falls is frozen but still computed,
   so this is the cost of full-length rollouts; steps/s = P * n_steps / time.
 - One device: the same sweep (--quick: the reference population only) in a subprocess started
   with --devices 1 (jax fixes the device count when it is imported); the speedup of all devices.
@@ -147,19 +149,24 @@ def bench_population(s: Any, p: Any, population: int, repeats: int) -> dict[str,
 
     from walkopt.model import params, sim
     from walkopt.opt.sharding import population_sharding
+    from walkopt.opt.walking import CPU_BATCH_PER_DEVICE
 
     n = s.cfg.n_steps
-    batch = jnp.asarray(np.tile(np.asarray(p, np.float32), (population, 1)))
-    sharding = population_sharding(population)
+    limit = CPU_BATCH_PER_DEVICE * jax.device_count()
+    size = min(population, limit) if jax.default_backend() == "cpu" else population
+    batches = -(-population // size)
+    batch = jnp.asarray(np.tile(np.asarray(p, np.float32), (size, 1)))
+    sharding = population_sharding(size)
     if sharding is not None:
         batch = jax.device_put(batch, sharding)
     rss0 = peak_rss_mib()
     compiled, compile_s, temp = compile_timed(
         jax.vmap(lambda q: sim.rollout(s, params.Params.from_vector(q), n)), batch
     )
-    run_s = median_time(lambda: compiled(batch), repeats)
+    run_s = median_time(lambda: [compiled(batch) for _ in range(batches)], repeats)
     return {
         "population": population,
+        "batches": batches,
         "rollouts_per_s": population / run_s,
         "steps_per_s": population * n / run_s,
         "compile_s": compile_s,

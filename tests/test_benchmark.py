@@ -44,7 +44,13 @@ def check_rows(rows: list[dict]) -> None:
 
 def test_tiny_sweep_and_native_baseline(tmp_path):
     doc, out = run_script(
-        tmp_path, "--no-device-sweep", "--skip-early", "--skip-grad", "--skip-profile"
+        tmp_path,
+        "--no-device-sweep",
+        "--skip-early",
+        "--skip-grad",
+        "--skip-profile",
+        "--skip-tail",
+        "--skip-compile",
     )
     required = {"devices", "native_c_steps_per_s", "results", "one_device"}
     required |= {"early_termination", "gradient"}
@@ -59,14 +65,31 @@ def test_tiny_sweep_and_native_baseline(tmp_path):
     ratio = doc["results"][1]["steps_per_s"] / doc["native_c_steps_per_s"]
     assert doc["full_to_c_ratio"] == pytest.approx(ratio)
     assert doc["one_device"] == [] and doc["early_termination"] is None and doc["gradient"] is None
-    assert doc["profile"] == []
+    assert doc["profile"] == [] and doc["tail"] == [] and doc["compile"] is None
+    # targets: each goal with the value it compares; not measured -> no verdict
+    t = doc["targets"]
+    assert t["full_to_c_ratio"]["value"] == doc["full_to_c_ratio"]
+    assert t["full_to_c_ratio"]["met"] == (doc["full_to_c_ratio"] >= 0.5)
+    assert t["rollouts_per_s_14s_P256"]["value"] is None  # P = 256 was not measured
+    for key in ("gradient_to_forward", "compile_cold_s", "compile_cached_s", "gpu_steps_per_s"):
+        assert t[key]["value"] is None and t[key]["met"] is None
+    assert "| full_to_c_ratio | >= 0.5 |" in out
     assert "| population | rollouts/s | steps/s | compile s | ratio to C |" in out
     assert f"| 2 | {doc['results'][1]['rollouts_per_s']:.4g} |" in out
 
 
 @pytest.mark.slow
 def test_tiny_full_run(tmp_path):
-    doc, _ = run_script(tmp_path, "--early-population", "4", "--profile-populations", "2")
+    smoke = Path(__file__).resolve().parents[1] / "configs" / "smoke.yaml"
+    doc, _ = run_script(
+        tmp_path,
+        "--early-population",
+        "4",
+        "--profile-populations",
+        "2",
+        "--tail-config",
+        str(smoke),
+    )
     check_rows(doc["results"])
     check_rows(doc["one_device"])
     assert not any(r["sharded"] for r in doc["one_device"])
@@ -87,3 +110,13 @@ def test_tiny_full_run(tmp_path):
     assert sum(prof["stage_us"].values()) == pytest.approx(prof["step_us"])
     assert prof["walker_step_us"] == pytest.approx(prof["step_us"] / 2)
     assert prof["hlo_ops_per_step"] > 100
+    # the tail: one generation per stage of the smoke job, the tail a part of it
+    assert [t["stage"] for t in doc["tail"]] == ["walk", "speed"]
+    for t in doc["tail"]:
+        assert 0.0 <= t["tail_s"] <= t["generation_s"]
+        assert t["tail_share"] == pytest.approx(t["tail_s"] / t["generation_s"])
+        assert t["rollouts"] == t["candidates"] == 8
+    # compile: cold and cached in fresh processes; the cache makes the second one faster
+    c = doc["compile"]
+    assert c["population"] == 2 and 0 < c["cached_s"] < c["cold_s"]
+    assert doc["targets"]["compile_cached_s"]["value"] == c["cached_s"]

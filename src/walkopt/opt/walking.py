@@ -143,8 +143,10 @@ class BatchRunner:
         before each chunk with the number of walkers still going (and once with 0 if all stop).
 
         On CPU a population larger than `CPU_BATCH_PER_DEVICE` per device runs as consecutive
-        batches of that size: with 2 host devices on 2 cores, a batch of 1024 (512 per device)
-        never finishes (all workers wait), while 512 runs.
+        batches of that size. The step's linear solve is LAPACK's batched LU, which splits a large
+        batch (512 walkers per device) over the intra-op thread pool and waits for it; with one host
+        device per core every pool thread is already running a device's step, so that wait never
+        ends (docs/performance.md).
         """
         p = np.asarray(p, np.float32)
         size = p.shape[0]
