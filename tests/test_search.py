@@ -152,3 +152,35 @@ def test_params_file_sets_the_start_point(config, tmp_path, capsys):
     assert run(config, tmp_path / "run2", "--params", str(tmp_path / "bad.json")) == 2
     assert "outside" in capsys.readouterr().err
     assert not (tmp_path / "run2").exists()
+
+
+def test_a_later_stage_runs_a_distribution_strategy_and_resumes(tmp_path):
+    """GA stage, then CMA-ES around its best: the second stage improves on the first, the summary
+    names both algorithms, and resuming the finished run (its checkpoint holds the CMA-ES state)
+    changes nothing."""
+    doc = {
+        **CONFIG,
+        "refine": {"method": "none"},
+        "stages": [
+            {"name": "wide", "ga": {"generations": 3}},
+            {"name": "cma", "ga": {"algorithm": "CMA_ES", "mutation_std": 0.05, "generations": 8}},
+        ],
+    }
+    config = tmp_path / "staged.yaml"
+    config.write_text(yaml.safe_dump(doc))
+    out = tmp_path / "run"
+    assert run(config, out) == 0
+    rows = history(out)
+    assert [r["stage"] for r in rows] == ["wide"] * 3 + ["cma"] * 8
+    first, last = float(rows[2]["best_cost"]), float(rows[-1]["best_cost"])
+    assert last < first
+    summary = json.loads((out / "summary.json").read_text())
+    ga_stages = [s for s in summary["stages"] if s["stage"] != "refine"]
+    assert [(s["stage"], s["algorithm"]) for s in ga_stages] == [
+        ("wide", "SAMR_GA"),
+        ("cma", "CMA_ES"),
+    ]
+    assert summary["best_cost"] <= last
+    assert search.main([str(config), "--resume", str(out), "--quiet"]) == 0
+    again = json.loads((out / "summary.json").read_text())
+    assert again["best_x"] == summary["best_x"]
