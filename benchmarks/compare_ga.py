@@ -1,4 +1,4 @@
-"""Compare evosax strategies (the GAs, and CMA-ES, SNES, PGPE) on one objective for a fixed budget; prints a markdown table.
+"""Compare evosax strategies (GAs, CMA-ES, SNES, PGPE) on one objective; prints a markdown table.
 
     python benchmarks/compare_ga.py                       # rastrigin, 19-D
     python benchmarks/compare_ga.py --problem sphere --generations 50

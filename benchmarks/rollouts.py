@@ -8,10 +8,10 @@
 Every figure is the median of --repeats runs after compilation; compile time is reported apart.
 - Full model: `jax.jit(jax.vmap(sim.rollout))` of --seconds simulated time (14 s ~ 10 gait cycles
   at the paper's 1.43 s stride; 28000 steps at dt = 0.5 ms) for each population, the batch split
-  over all devices when their number divides it. On CPU a population above
-  `CPU_BATCH_PER_DEVICE` (256) per device runs as consecutive batches of that size, as in the
-  search (`batches`; a single batch of 512 per device deadlocks in LAPACK's batched LU). A walker that falls is frozen but still computed,
-  so this is the cost of full-length rollouts; steps/s = P * n_steps / time.
+  over all devices when their number divides it. On CPU a population above 256 per device runs
+  as consecutive batches of that size, as in the search (`batches`; one batch of 512 per device
+  deadlocks in LAPACK's batched LU). A walker that falls is frozen but still computed, so this is
+  the cost of full-length rollouts; steps/s = P * n_steps / time.
 - One device: the same sweep (--quick: the reference population only) in a subprocess started
   with --devices 1 (jax fixes the device count when it is imported); the speedup of all devices.
 - Native MuJoCo C: `mujoco.rollout` (one thread per core) stepping the same MJCF for the same time
@@ -68,7 +68,7 @@ EARLY_SPREAD = 0.1  # std of the normalized random walkers around the literature
 SEED = 0
 TAIL_CONFIG = "configs/default.yaml"
 TAIL_LIVE = 0.1  # "the tail": the part of a generation when fewer than this share is still going
-TARGETS = {  # issue goals: (value key, goal, "min" = at least / "max" = at most)
+TARGETS = {  # the performance goals: value key -> (goal, "min" = at least / "max" = at most)
     "rollouts_per_s_14s_P256": (30.0, "min"),
     "full_to_c_ratio": (0.5, "min"),
     "gradient_to_forward": (5.0, "max"),
@@ -149,11 +149,10 @@ def bench_population(s: Any, p: Any, population: int, repeats: int) -> dict[str,
 
     from walkopt.model import params, sim
     from walkopt.opt.sharding import population_sharding
-    from walkopt.opt.walking import CPU_BATCH_PER_DEVICE
+    from walkopt.opt.walking import max_batch
 
     n = s.cfg.n_steps
-    limit = CPU_BATCH_PER_DEVICE * jax.device_count()
-    size = min(population, limit) if jax.default_backend() == "cpu" else population
+    size = max_batch(population)
     batches = -(-population // size)
     batch = jnp.asarray(np.tile(np.asarray(p, np.float32), (size, 1)))
     sharding = population_sharding(size)

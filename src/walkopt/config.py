@@ -220,12 +220,12 @@ class Config(_Section):
     def _consistent(self, info: ValidationInfo) -> Config:
         if info.context == _STAGE:  # a stage's settings: checked as part of the whole config
             return self
-        first = self.stage_configs()[0]
-        if first[1].ga.algorithm in ES_ALGORITHMS:
+        stages = self.stage_configs()
+        first = stages[0][1].ga.algorithm
+        if first in ES_ALGORITHMS:
             where = "stages.0.ga.algorithm" if self.stages else "ga.algorithm"
             raise ValueError(
-                f"{where}: the first stage must be a GA ({', '.join(GA_ALGORITHMS)}), "
-                f"got {first[1].ga.algorithm!r}"
+                f"{where}: the first stage must be a GA ({', '.join(GA_ALGORITHMS)}), got {first!r}"
             )
         names = [s.name for s in self.stages]
         for i, name in enumerate(names):
@@ -237,7 +237,7 @@ class Config(_Section):
                     f"stages.{i}.ga.start: only the first stage takes a start; later stages "
                     "start from the previous stage's result"
                 )
-        last = self.last_stage()
+        last = stages[-1][1]  # = self.last_stage(), without merging the stages again
         if self.refine.top_k > last.ga.population:
             raise ValueError(
                 f"refine.top_k: must be <= ga.population of the last stage "

@@ -37,6 +37,14 @@ ENERGY = "energy/"  # prefix of the ledger's metrics
 TRACE_EVERY = 4  # trace sample every this many steps (2 ms at the default time step)
 
 
+def max_batch(size: int) -> int:
+    """The largest batch of a population of `size` run at once: on CPU at most
+    `CPU_BATCH_PER_DEVICE` per device (see `BatchRunner.run`), elsewhere the whole population."""
+    if jax.default_backend() != "cpu":
+        return size
+    return min(size, CPU_BATCH_PER_DEVICE * jax.device_count())
+
+
 def sim_config(cfg: Config) -> SimConfig:
     """The simulator settings of a validated config."""
     return SimConfig(
@@ -151,8 +159,8 @@ class BatchRunner:
         p = np.asarray(p, np.float32)
         size = p.shape[0]
         speed = np.ones(size, np.float32) if speed is None else np.asarray(speed, np.float32)
-        limit = CPU_BATCH_PER_DEVICE * jax.device_count()
-        if jax.default_backend() == "cpu" and size > limit:
+        limit = max_batch(size)
+        if size > limit:
             parts = [
                 self.run(p[i : i + limit], compact, speed[i : i + limit], on_chunk)
                 for i in range(0, size, limit)
