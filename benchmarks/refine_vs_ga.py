@@ -2,7 +2,7 @@
 
     python benchmarks/refine_vs_ga.py [--config configs/default.yaml]
         [--params examples/example_run/best_params.json] [--budget 384] [--seeds 2]
-        [--methods smoothed adam] [--json PATH]
+        [--methods smoothed adam alpha] [--window-s 0 0.6] [--skip-ga] [--json PATH]
 
 Both arms start at a walker's point and are scored with the settings of the config's last stage
 (its cost and start speeds, so every candidate evaluation is that stage's rollouts):
@@ -12,7 +12,10 @@ Both arms start at a walker's point and are scored with the settings of the conf
 - Refinement (`walkopt.opt.refine`, the config's refine settings with the method replaced): as many
   iterations as the budget allows, each `rollouts_per_step` evaluations (smoothed: the candidate and
   its perturbation pairs). The pathwise methods (adam, lbfgs) run --gradient-iterations steps of one
-  evaluation plus `jax.grad` of the nominal rollout each; compare them by wall time.
+  evaluation plus `jax.grad` of the nominal rollout each; alpha (the alpha-order blend) as many
+  steps, each a smoothed step's evaluations plus `samples` gradients; compare them by wall time.
+  --window-s lists the pathwise gradients' windows (0: the whole rollout; W > 0: truncated to
+  windows of W s, arms named "... window W s"; the smoothed arm has no window).
 Printed per arm and seed: the best cost, the relative gain over the start, evaluations used and
 wall time (compilation included: both arms compile on their first call).
 """
@@ -45,6 +48,10 @@ def main() -> None:
     parser.add_argument(
         "--gradient-iterations", type=int, default=12, help="iterations of adam / lbfgs"
     )
+    parser.add_argument(
+        "--window-s", type=float, nargs="+", default=[0.0], help="gradient windows (s; 0: whole)"
+    )
+    parser.add_argument("--skip-ga", action="store_true", help="run the refinement arms only")
     parser.add_argument("--json", metavar="PATH")
     args = parser.parse_args()
 
@@ -61,7 +68,9 @@ def main() -> None:
     )
     runs = []
 
-    def record(arm: str, seed: int, best: float, evaluations: int, wall: float) -> None:
+    def record(
+        arm: str, seed: int, best: float, evaluations: int, wall: float, history: list | None = None
+    ) -> None:
         runs.append(
             {
                 "arm": arm,
@@ -70,6 +79,8 @@ def main() -> None:
                 "gain": (start - best) / start,
                 "evaluations": evaluations,
                 "wall_s": wall,
+                "accepted": None if history is None else sum(r["accepted"] for r in history),
+                "alpha": None if history is None else [r["alpha"] for r in history],
             }
         )
         print(
@@ -77,7 +88,7 @@ def main() -> None:
         )
 
     generations = args.budget // cfg.ga.population - 1
-    for seed in range(args.seeds):
+    for seed in range(0 if args.skip_ga else args.seeds):
         t = time.perf_counter()
         state = ga.init(
             jax.random.PRNGKey(seed), objective, cfg.ga.model_copy(update={"seed": seed})
@@ -85,17 +96,23 @@ def main() -> None:
         state = ga.evolve(state, objective.evaluate, generations)
         wall = time.perf_counter() - t
         record("GA", seed, float(state.best_cost), (generations + 1) * cfg.ga.population, wall)
-    for method in args.methods:
-        rcfg = top.refine.model_copy(update={"method": method})
+    arms = [(m, w) for w in args.window_s for m in args.methods if not (m == "smoothed" and w)]
+    for method, window in arms:
+        rcfg = top.refine.model_copy(update={"method": method, "window_s": window})
+        # the objective's differentiable cost carries the window
+        arm_objective = make_objective(cfg.model_copy(update={"refine": rcfg}))
+        arm_objective = dataclasses.replace(arm_objective, x0=x0)
         per = refine.rollouts_per_step(rcfg)
         iterations = args.budget // per - 1 if method == "smoothed" else args.gradient_iterations
         rcfg = rcfg.model_copy(update={"iterations": iterations})
-        for seed in range(args.seeds if method == "smoothed" else 1):  # adam is deterministic
+        sampled = method in refine.SAMPLED
+        name = f"refine {method}" + (f" window {window:g} s" if window else "")
+        for seed in range(args.seeds if sampled else 1):  # adam is deterministic
             rcfg = rcfg.model_copy(update={"seed": seed})
             t = time.perf_counter()
-            result = refine.refine(objective, x0, rcfg)
+            result = refine.refine(arm_objective, x0, rcfg)
             used = (len(result.history) + 1) * per
-            record(f"refine {method}", seed, result.cost, used, time.perf_counter() - t)
+            record(name, seed, result.cost, used, time.perf_counter() - t, result.history)
 
     print(
         "\n| arm | median best cost | median gain | evaluations | median wall s |\n|---|---|---|---|---|"
@@ -112,6 +129,7 @@ def main() -> None:
         io.write_json(
             args.json,
             {"config": args.config, "params": args.params, "budget": args.budget,
+             "gradient_iterations": args.gradient_iterations,
              "start_cost": start, "runs": runs},
         )  # fmt: skip
 

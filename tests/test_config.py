@@ -184,7 +184,7 @@ BAD = [
     ("refine:\n  seed: 1.5\n", "refine.seed: expected an integer, got 1.5"),
     (
         "refine:\n  method: sgd\n",
-        "refine.method: must be 'adam', 'lbfgs', 'smoothed' or 'none', got 'sgd'",
+        "refine.method: must be 'adam', 'lbfgs', 'smoothed', 'alpha' or 'none', got 'sgd'",
     ),
     ("problem: running\n", "problem: must be 'walking', 'sphere' or 'rastrigin'"),
     ("ga:\n  start: hand\n", "ga.start: must be 'literature', 'default' or a parameter file"),

@@ -20,7 +20,9 @@ SPHERE = sphere()  # minimum at 0.3; the start 0.5 is 0.2 away in every coordina
 START_COST = 19 * 0.2**2
 
 
-@pytest.mark.parametrize(("method", "lr"), [("adam", 0.1), ("lbfgs", 0.01), ("smoothed", 0.1)])
+@pytest.mark.parametrize(
+    ("method", "lr"), [("adam", 0.1), ("lbfgs", 0.01), ("smoothed", 0.1), ("alpha", 0.1)]
+)
 def test_refinement_lowers_sphere_cost_tenfold(method, lr):
     result = refine.refine(
         SPHERE, SPHERE.x0, Refine(method=method, iterations=20, learning_rate=lr)
@@ -134,6 +136,34 @@ def test_smoothed_gradient_estimate_is_unbiased_on_a_quadratic():
     assert cosine > 0.99
     assert np.linalg.norm(g) == pytest.approx(float(np.linalg.norm(exact)), rel=0.05)
     assert float(state.value) == pytest.approx(START_COST + 19 * 0.01**2, rel=0.02)
+
+
+def test_alpha_weight_by_hand():
+    # zeroth-order samples g0 = (1 +/- 1, 0): mean (1, 0), variance of the mean v0 = 1 / 2
+    g0 = jnp.asarray([[0.0, 0.0], [2.0, 0.0]])
+    # exact first-order samples (v1 = 0) that agree with the mean: all weight on them
+    assert float(refine.alpha_weight(g0, jnp.asarray([[1.0, 0.0], [1.0, 0.0]]))) == 1.0
+    # first-order samples with spread (1, 1) about (1, 0): v1 = 2 / 2, a = 0.5 / 1.5
+    g1 = jnp.asarray([[0.0, -1.0], [2.0, 1.0]])
+    assert float(refine.alpha_weight(g0, g1)) == pytest.approx(1.0 / 3.0)
+    # first-order samples 10 away from the zeroth-order mean (a jump they do not see): the weight
+    # is cut to the confidence radius 2 sqrt(v0) / 10
+    far = jnp.asarray([[11.0, 0.0], [11.0, 0.0]])
+    assert float(refine.alpha_weight(g0, far)) == pytest.approx(2.0 * np.sqrt(0.5) / 10.0)
+
+
+def test_alpha_order_falls_back_to_zeroth_order_on_a_staircase():
+    # jax.grad of the staircase is 0 everywhere: with enough pairs to resolve the zeroth-order
+    # mean, the first-order mean falls outside its confidence radius, the blend weights it down
+    # and the descent still works; with few pairs the bias goes unseen (a = 1, no descent)
+    objective = staircase()
+    cfg = Refine(method="alpha", iterations=25, learning_rate=0.1, smoothing_std=0.05)
+    few = refine.refine(objective, objective.x0, cfg.model_copy(update={"samples": 4}))
+    assert few.history[0]["alpha"] == 1.0 and few.history[0]["grad_norm"] == 0.0
+    result = refine.refine(objective, objective.x0, cfg.model_copy(update={"samples": 512}))
+    assert result.cost < 19 * 0.2**2 / 10
+    alphas = [row["alpha"] for row in result.history]
+    assert max(alphas) < 0.8
 
 
 @pytest.mark.parametrize("method", ["lbfgs", "smoothed"])

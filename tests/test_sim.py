@@ -156,3 +156,26 @@ def test_gradient_matches_central_differences_on_a_short_horizon():
                 checked += 1
                 assert float(g[i]) == pytest.approx(float(fd), rel=0.03), params.NAMES[i]
         assert checked >= 5
+
+
+@pytest.mark.slow
+def test_truncated_gradient_cuts_the_state_derivative_at_window_starts(s):
+    """`window` = 20 of 40 steps: the same values, and the gradient of a rollout whose state is
+    cut (`stop_gradient`) by hand at steps 0 and 20; not the full gradient."""
+    q0 = jnp.asarray(_p()[0])
+
+    def work(q, window=0):
+        return sim.rollout(s, Params.from_vector(q), 40, window=window).metrics.work_ce
+
+    def by_hand(q):
+        pp = Params.from_vector(q)
+        st = sim.run(s, jax.lax.stop_gradient(start.init(s, pp)), pp, 20)
+        return sim.run(s, jax.lax.stop_gradient(st), pp, 20).metrics.work_ce
+
+    both = jax.jit(
+        lambda q: [jax.value_and_grad(f)(q) for f in (lambda q: work(q, 20), by_hand, work)]
+    )
+    (v_cut, g_cut), (v_hand, g_hand), (v_full, g_full) = both(q0)
+    assert float(v_cut) == float(v_hand) == float(v_full) > 0.0
+    np.testing.assert_allclose(g_cut, g_hand, rtol=1e-5, atol=1e-9)
+    assert float(jnp.linalg.norm(g_cut - g_full)) > 1e-3 * float(jnp.linalg.norm(g_full))

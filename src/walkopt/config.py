@@ -141,10 +141,11 @@ class Refine(_Section):
 
     adam / lbfgs follow `jax.grad` of the rollout's cost; smoothed follows, with Adam, the gradient
     of the cost averaged over Gaussian perturbations (std `smoothing_std` in the normalized box),
-    estimated from `samples` antithetic pairs of rollouts (see `walkopt.refine`).
+    estimated from `samples` antithetic pairs of rollouts; alpha blends that estimate with the
+    mean of `jax.grad` at the perturbed points (Suh et al. 2022; see `walkopt.opt.refine`).
     """
 
-    method: Literal["adam", "lbfgs", "smoothed", "none"] = "smoothed"
+    method: Literal["adam", "lbfgs", "smoothed", "alpha", "none"] = "smoothed"
     iterations: int = Field(12, ge=0, le=100_000)
     top_k: int = Field(1, ge=1, le=1000)
     learning_rate: Number = Field(0.02, gt=0.0, le=100.0)
@@ -152,6 +153,9 @@ class Refine(_Section):
     smoothing_std: Number = Field(0.01, gt=0.0, le=0.5)
     samples: int = Field(16, ge=1, le=4096)
     seed: int = Field(0, ge=0, lt=2**32)  # jax.random.key takes a uint32
+    window_s: Number = Field(0.0, ge=0.0, le=1000.0)
+    """Truncated gradient (adam, lbfgs, alpha): the state's derivative is cut every `window_s` of
+    simulated time (s; 0 = the whole rollout), see `walkopt.model.sim.run`."""
 
 
 class Pick(_Section):

@@ -365,19 +365,35 @@ def _in_units_order(muscles: jnp.ndarray, clutches: jnp.ndarray) -> jnp.ndarray:
 # Rollouts
 
 
-def run(sim: Simulator, s: State, p: Params, n_steps: int, remat: bool = False) -> State:
-    """Advance n_steps (a `lax.scan` without outputs); `remat` checkpoints each step for `jax.grad`."""
+def run(
+    sim: Simulator, s: State, p: Params, n_steps: int, remat: bool = False, window: int = 0
+) -> State:
+    """Advance n_steps (a `lax.scan` without outputs); `remat` checkpoints each step for `jax.grad`.
+
+    `window` > 0 truncates the gradient (truncated backpropagation through time): every `window`
+    steps the state's derivative is cut (`stop_gradient`), so `jax.grad` sums each window's local
+    sensitivity to the parameters from the window's start state. The values are unchanged.
+    """
 
     def body_fn(c: State, _: None) -> tuple[State, None]:
+        if window:
+            cut = c.i % window == 0
+            c = jax.tree.map(lambda a: jnp.where(cut, jax.lax.stop_gradient(a), a), c)
         return step(sim, c, p)[0], None
 
     fn = jax.checkpoint(body_fn) if remat else body_fn
     return jax.lax.scan(fn, s, None, length=n_steps)[0]
 
 
-def rollout(sim: Simulator, p: Params, n_steps: int | None = None, remat: bool = False) -> State:
+def rollout(
+    sim: Simulator,
+    p: Params,
+    n_steps: int | None = None,
+    remat: bool = False,
+    window: int = 0,
+) -> State:
     """A full rollout from the start state; returns the final state (its metrics)."""
-    return run(sim, start.init(sim, p), p, n_steps or sim.cfg.n_steps, remat)
+    return run(sim, start.init(sim, p), p, n_steps or sim.cfg.n_steps, remat, window)
 
 
 def record(

@@ -10,6 +10,15 @@ Two gradients:
   rollout is a sum of huge, sign-random local slopes (docs/results.md, gradient agreement by horizon); the
   smoothed gradient sees the trend across those jumps, and perturbations that fall pull the step
   towards robust parameters.
+- `alpha`: the alpha-order blend of the two (Suh et al. 2022, "Do differentiable simulators give
+  better policy gradients?"): the same pairs, plus `jax.grad` at each x + s e_i; with g0, g1 the
+  zeroth- and first-order means and v0, v1 the variances of those means (trace over the
+  parameters), g = a g1 + (1 - a) g0 with a = v0 / (v0 + v1), the inverse-variance weight, cut to
+  a = r / |g1 - g0| where a |g1 - g0| would leave the zeroth-order mean's confidence radius
+  r = 2 sqrt(v0): the first-order samples are trusted only as far as they agree with the
+  zeroth-order ones, which a jump in the cost (a gait event) makes them fail.
+With `refine.window_s` > 0 the pathwise gradients (adam, lbfgs, alpha) are truncated to windows of
+that length (`walkopt.model.sim.run`).
 
 A step is accepted only if the true cost (`objective.evaluate` on the candidate) goes down and a
 walking candidate keeps walking; otherwise the old point is kept and, for Adam, the learning rate is
@@ -33,6 +42,7 @@ from flax import struct
 from walkopt.config import Refine
 from walkopt.opt.checkpoint import state_from_numpy, state_to_numpy
 from walkopt.opt.objective import Objective, sanitize
+from walkopt.opt.sharding import population_sharding
 
 GRAD_TOL = 1.0e-4
 """Stop when the gradient norm (in z) is below this: the float32 floor for L-BFGS."""
@@ -76,16 +86,29 @@ def _optimizer(method: str, max_grad_norm: float) -> optax.GradientTransformatio
 
 @struct.dataclass
 class _Known:
-    """The objective's value and gradient at a point, or `stale` if they must be computed."""
+    """The objective's value and gradient at a point, or `stale` if they must be computed;
+    `alpha`: the alpha-order blend's first-order weight there (NaN for the other methods)."""
 
     value: jax.Array
     grad: jax.Array
     stale: jax.Array
+    alpha: jax.Array
 
 
 def _stale(z: jax.Array) -> _Known:
     """Nothing known at z: the gradient stage computes value and gradient there."""
-    return _Known(jnp.asarray(jnp.inf, jnp.float32), jnp.zeros_like(z), jnp.asarray(True))
+    return _Known(
+        jnp.asarray(jnp.inf, jnp.float32), jnp.zeros_like(z), jnp.asarray(True), _no_alpha()
+    )
+
+
+def _no_alpha() -> jax.Array:
+    """The blend weight of a method that does not blend."""
+    return jnp.asarray(jnp.nan, jnp.float32)
+
+
+SAMPLED = ("smoothed", "alpha")
+"""Methods whose gradient comes from a batch of perturbed rollouts at the point."""
 
 
 def _state(
@@ -152,7 +175,7 @@ def _propose(
         return smooth_cost(jax.nn.sigmoid(z))
 
     lbfgs = method == "lbfgs"
-    if method == "smoothed":
+    if method in SAMPLED:
         value, grad = state.value, state.grad
     else:
         value_and_grad = (
@@ -195,7 +218,7 @@ def _decide(
     def pick(new: Any, old: Any) -> Any:
         return jax.tree.map(lambda a, b: jnp.where(accepted, a, b), new, old)
 
-    known = pick(at_new, _Known(step.value, step.grad, jnp.asarray(False)))
+    known = pick(at_new, _Known(step.value, step.grad, jnp.asarray(False), at_new.alpha))
     state = RefineState(
         z=pick(step.z, state.z),
         opt_state=pick(step.opt_state, state.opt_state),
@@ -215,6 +238,7 @@ def _decide(
         "grad_norm": step.grad_norm,
         "accepted": accepted,
         "learning_rate": state.lr,
+        "alpha": at_new.alpha,
     }
     return state, info
 
@@ -228,34 +252,82 @@ def _perturb(z: jax.Array, key: jax.Array, n: int, std: float) -> tuple[jax.Arra
     return jnp.clip(points, 0.0, 1.0), e
 
 
-@jax.jit
-def _estimate(costs: jax.Array, e: jax.Array, z: jax.Array, std: float) -> _Known:
-    """Smoothed value (mean over the pairs) and antithetic gradient estimate, chained to z."""
+def _zeroth_order(costs: jax.Array, e: jax.Array, std: float) -> tuple[jax.Array, jax.Array]:
+    """Smoothed value (mean over the pairs) and the pairs' antithetic estimates [n, dim]
+    (f(x + s e_i) - f(x - s e_i)) e_i / 2s, of the gradient in x."""
     n = e.shape[0]
     plus, minus = sanitize(costs[1 : 1 + n]), sanitize(costs[1 + n :])
-    g_x = ((plus - minus)[:, None] * e).sum(0) / (2.0 * n * std)
+    return 0.5 * jnp.mean(plus + minus), (plus - minus)[:, None] * e / (2.0 * std)
+
+
+def _in_z(value: jax.Array, g_x: jax.Array, z: jax.Array, alpha: jax.Array) -> _Known:
+    """What is known at z from a value and a gradient in x (chained through x = sigmoid(z))."""
     x = jax.nn.sigmoid(z)
-    return _Known(0.5 * jnp.mean(plus + minus), g_x * x * (1.0 - x), jnp.asarray(False))
+    return _Known(value, g_x * x * (1.0 - x), jnp.asarray(False), alpha)
+
+
+@jax.jit
+def _estimate(costs: jax.Array, e: jax.Array, z: jax.Array, std: float) -> _Known:
+    """Smoothed value and the antithetic gradient estimate (the pairs' mean), chained to z."""
+    value, g0 = _zeroth_order(costs, e, std)
+    return _in_z(value, g0.mean(0), z, _no_alpha())
+
+
+def alpha_weight(g0: jax.Array, g1: jax.Array) -> jax.Array:
+    """The alpha-order blend's first-order weight from zeroth- and first-order samples [n, dim]:
+    the inverse-variance weight v0 / (v0 + v1), cut so that the blend stays within 2 standard
+    errors of the zeroth-order mean (Suh et al. 2022, sec. 4)."""
+    n = g0.shape[0]
+    v0, v1 = jnp.sum(jnp.var(g0, axis=0)) / n, jnp.sum(jnp.var(g1, axis=0)) / n
+    alpha = v0 / jnp.maximum(v0 + v1, jnp.finfo(g0.dtype).tiny)
+    gap = jnp.linalg.norm(g1.mean(0) - g0.mean(0))
+    radius = 2.0 * jnp.sqrt(v0)
+    return jnp.where(alpha * gap > radius, radius / jnp.maximum(gap, 1e-30), alpha)
+
+
+@jax.jit
+def _blend(costs: jax.Array, e: jax.Array, grads: jax.Array, z: jax.Array, std: float) -> _Known:
+    """The alpha-order estimate from the pairs' costs and the gradients at the + points."""
+    value, g0 = _zeroth_order(costs, e, std)
+    g1 = jnp.where(jnp.isfinite(grads), grads, 0.0)
+    alpha = alpha_weight(g0, g1)
+    return _in_z(value, alpha * g1.mean(0) + (1.0 - alpha) * g0.mean(0), z, alpha)
+
+
+@functools.partial(jax.jit, static_argnames="smooth_cost")
+def _gradients(points: jax.Array, smooth_cost: Callable[[jax.Array], jax.Array]) -> jax.Array:
+    """`jax.grad` of the differentiable cost at each point [n, dim], in x."""
+    return jax.vmap(jax.grad(smooth_cost))(points)
 
 
 def _evaluate(
     objective: Objective, z: jax.Array, iteration: int, cfg: Refine
 ) -> tuple[jax.Array, jax.Array, _Known]:
     """True cost and walking at sigmoid(z), and what is known there: for `smoothed` the smoothed
-    value and gradient (the point and its pairs in one population batch), else nothing yet."""
-    if cfg.method != "smoothed":
+    value and gradient (the point and its pairs in one population batch), for `alpha` the blend
+    (and the gradients at the + points, one batch), else nothing yet."""
+    if cfg.method not in SAMPLED:
         metrics = objective.evaluate(jax.nn.sigmoid(z)[None])
         return jnp.asarray(metrics["cost"])[0], jnp.asarray(metrics["walked"])[0], _stale(z)
     key = jax.random.fold_in(jax.random.key(cfg.seed), iteration)
     points, e = _perturb(z, key, cfg.samples, cfg.smoothing_std)
     metrics = objective.evaluate(points)
     costs = jnp.asarray(metrics["cost"])
-    return costs[0], jnp.asarray(metrics["walked"])[0], _estimate(costs, e, z, cfg.smoothing_std)
+    if cfg.method == "alpha":
+        plus = points[1 : 1 + cfg.samples]
+        sharding = population_sharding(cfg.samples)
+        grads = _gradients(plus if sharding is None else jax.device_put(plus, sharding),
+                           objective.smooth_cost)  # fmt: skip
+        known = _blend(costs, e, grads, z, cfg.smoothing_std)
+    else:
+        known = _estimate(costs, e, z, cfg.smoothing_std)
+    return costs[0], jnp.asarray(metrics["walked"])[0], known
 
 
 def rollouts_per_step(cfg: Refine) -> int:
-    """Rollouts `refine_step` runs: the candidate, and for `smoothed` the perturbation pairs."""
-    return 2 * cfg.samples + 1 if cfg.method == "smoothed" else 1
+    """Rollouts `refine_step` runs: the candidate, and for `smoothed` / `alpha` the perturbation
+    pairs (`alpha` also differentiates `samples` rollouts)."""
+    return 2 * cfg.samples + 1 if cfg.method in SAMPLED else 1
 
 
 def refine_step(

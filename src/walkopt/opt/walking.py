@@ -249,10 +249,12 @@ def walking_objective(cfg: Config) -> Objective:
         p = params.to_physical(np.clip(np.asarray(x, np.float32), 0.0, 1.0))
         return {k: jnp.asarray(v) for k, v in worst_case(runner, p, factors).items()}
 
+    window = round(float(cfg.refine.window_s) / s.cfg.dt)
+
     @jax.jit
     def smooth_cost(x: jax.Array) -> jax.Array:
         p = params.to_physical(jnp.clip(x, 0.0, 1.0))
-        st = sim.rollout(s, Params.from_vector(p), remat=True)
+        st = sim.rollout(s, Params.from_vector(p), remat=True, window=window)
         return cost_mod.cost(st.metrics, s.cfg.mass, band)
 
     # traces for analysis run a few cycles past the cost's horizon (steady-state averaging)
