@@ -21,8 +21,10 @@ Every figure is the median of --repeats runs after compilation; compile time is 
   with `opt.walking.BatchRunner.run` compacting the survivors every chunk vs advancing the full batch.
 - Gradient: `jax.grad` of one rollout's cost of transport (checkpointed steps) vs the forward run.
 - Per-stage profile (P = 1, 16, 256, 1024; --quick: 1 and 256): the time per step of each stage of
-  `sim.step` (sense, ground, gait, actuate, integrate, account), from scans of the step cut after
-  each stage, and the number of instructions in the step's optimized HLO.
+  `sim.step` (sense, ground, gait, actuate, integrate, account) and of its costly parts (the MJX
+  rigid-body stages, the linear solve, the fibre step), from XLA's own profile of the rollout
+  (`jax.profiler`, operations attributed by their named scopes); the operations executed per
+  step and the instructions in the step's optimized HLO.
 - Tail: one generation of each stage of the default job (`--tail-config`), chunk by chunk; the
   share of its wall time spent while fewer than 10 % of its rollouts are still going.
 - Compile: the P = 256 rollout's trace + compile time in two fresh processes sharing a new
@@ -292,59 +294,120 @@ def bench_gradient(s: Any, p: Any, repeats: int) -> dict[str, Any]:
 
 
 def bench_stages(s: Any, p: Any, population: int, n_steps: int, repeats: int) -> dict[str, Any]:
-    """Time per step of each stage: scans of the step cut after each stage, the differences.
+    """Time per step of each stage from XLA's own profile of the rollout.
 
-    The cut step sums every signal its stages handed on (not the state, whose unused fields XLA
-    drops from the loop as in a rollout) into a scalar carried to the next step and added, times
-    0, to the state, so XLA can neither drop a stage's work nor hoist it out of the loop. The cut after the last stage is the full step (with that sum: a few per cent more than
-    the rollout figures). HLO ops: instructions of one step's optimized HLO, fusions' insides too.
+    The rollout of `n_steps` is timed plainly (median of `repeats`), then run once under
+    `jax.profiler`; every executed XLA operation is attributed to the stage (and the part: `mjx`,
+    `solve`, `fibre`) whose `jax.named_scope` its HLO metadata names (`attribute`). Above the
+    largest CPU batch the profile is of one batch (`batch`). HLO ops: instructions of one step's
+    optimized HLO, fusions' insides too.
     """
+    import glob
+    import gzip
+
     import jax
     import jax.numpy as jnp
     import numpy as np
 
     from walkopt.model import params, sim, start
     from walkopt.opt.sharding import population_sharding
+    from walkopt.opt.walking import max_batch
 
-    def cut_run(q: jax.Array, k: int) -> jax.Array:
-        pp = params.Params.from_vector(q)
-
-        def body(c: tuple, _: None) -> tuple:
-            st, acc = c
-            st = st.replace(data=st.data.replace(qpos=st.data.qpos + 0.0 * acc))
-            x = sim.Step(s0=st, s=st, p=pp)
-            for stage in sim.STAGES[:k]:
-                x = stage(s, x)
-            signals = (x.k, x.grf, x.ground_damping, x.events, x.engage, x.a, x.flows, x.energy)
-            leaves = jax.tree.leaves(signals)
-            total = sum(jnp.sum(jnp.where(jnp.isfinite(v), v, 0.0)) for v in leaves)
-            return (x.s, acc + total), None
-
-        (_, acc), _ = jax.lax.scan(body, (start.init(s, pp), 0.0), None, length=n_steps)
-        return acc
-
-    batch = jnp.asarray(np.tile(np.asarray(p, np.float32), (population, 1)))
-    sharding = population_sharding(population)
+    size = max_batch(population)
+    batch = jnp.asarray(np.tile(np.asarray(p, np.float32), (size, 1)))
+    sharding = population_sharding(size)
     if sharding is not None:
         batch = jax.device_put(batch, sharding)
-    per_step = []
-    for k in range(1, len(sim.STAGES) + 1):
-        compiled, _, _ = compile_timed(jax.vmap(lambda q, k=k: cut_run(q, k)), batch)
-        per_step.append(median_time(lambda c=compiled: c(batch), repeats) / n_steps)
+    fn = jax.vmap(lambda q: sim.rollout(s, params.Params.from_vector(q), n_steps).data.qpos)
+    compiled, _, _ = compile_timed(fn, batch)
+    step_s = median_time(lambda: compiled(batch), repeats) / n_steps
+    with tempfile.TemporaryDirectory() as folder:
+        jax.profiler.start_trace(folder, create_perfetto_trace=True)
+        jax.block_until_ready(compiled(batch))
+        jax.profiler.stop_trace()
+        (trace,) = glob.glob(f"{folder}/**/*.json.gz", recursive=True)
+        with gzip.open(trace) as f:
+            events = json.load(f)["traceEvents"]
+    durations = [(e["name"], e["dur"]) for e in events if e.get("ph") == "X" and "dur" in e]
+    devices = 1 if sharding is None else len(sharding.device_set)
+    names = [stage.__name__ for stage in sim.STAGES]
+    out = attribute(durations, hlo_scopes(compiled.as_text(), names), names, n_steps, devices,
+                    step_s * 1e6)  # fmt: skip
     states = jax.jit(jax.vmap(lambda q: start.init(s, params.Params.from_vector(q))))(batch)
     one_step = jax.vmap(lambda st, q: sim.step(s, st, params.Params.from_vector(q))[0])
-    ops = _hlo_ops(jax.jit(one_step), states, batch)
-    stages = {
-        stage.__name__: (per_step[i] - (per_step[i - 1] if i else 0.0)) * 1e6
-        for i, stage in enumerate(sim.STAGES)
-    }
     return {
         "population": population,
+        "batch": size,
         "n_steps": n_steps,
-        "step_us": per_step[-1] * 1e6,
-        "walker_step_us": per_step[-1] * 1e6 / population,
-        "stage_us": stages,
-        "hlo_ops_per_step": ops,
+        "step_us": step_s * 1e6,
+        "walker_step_us": step_s * 1e6 / size,
+        **out,
+        "hlo_ops_per_step": _hlo_ops(jax.jit(one_step), states, batch),
+    }
+
+
+PARTS = ("mjx", "solve", "fibre")  # named scopes inside the stages (model.dynamics, sim.actuate)
+CONTAINER = re.compile(r"(while|conditional|call)\b")  # operations that run others (not counted)
+
+
+def hlo_scopes(hlo: str, names: list[str]) -> dict[str, tuple[str, str]]:
+    """Instruction name -> (stage, part) named in its `op_name` metadata ("" where none), from an
+    optimized HLO module's text."""
+    scopes = {}
+    for line in hlo.splitlines():
+        head = re.match(r"\s*(?:ROOT )?%?([\w.\-]+) = ", line)
+        if head is None:
+            continue
+        op = re.search(r'op_name="([^"]*)"', line)
+        path = op.group(1).split("/") if op else []
+        scopes[head.group(1)] = (
+            next((c for c in path if c in names), ""),
+            next((c for c in path if c in PARTS), ""),
+        )
+    return scopes
+
+
+def attribute(
+    durations: list[tuple[str, float]],
+    scopes: dict[str, tuple[str, str]],
+    names: list[str],
+    n_steps: int,
+    devices: int,
+    step_us: float,
+) -> dict[str, Any]:
+    """Per-stage and per-part µs per step from the profiled operations' durations (µs).
+
+    Only the compiled module's operations count, not the loops that run them. The profiler adds
+    its own cost to every operation: the difference between the profiled device time and the
+    plain run's (devices x step_us per step) is taken out evenly per operation, and the rest is
+    scaled to the plain step time, so the stages add up to `step_us`. "other": operations of the
+    loop outside any stage (copies of the carry, the counter).
+    """
+    keys = [*names, "other"]
+    spent, count = dict.fromkeys(keys, 0.0), dict.fromkeys(keys, 0)
+    part_time = dict.fromkeys(PARTS, 0.0)
+    part_count = dict.fromkeys(PARTS, 0)
+    for name, dur in durations:
+        if name not in scopes or CONTAINER.match(name):
+            continue
+        stage, part = scopes[name]
+        stage = stage or "other"
+        spent[stage] += dur
+        count[stage] += 1
+        if part:
+            part_time[part] += dur
+            part_count[part] += 1
+    operations = sum(count.values())
+    profiled = sum(spent.values())
+    overhead = max(profiled - devices * step_us * n_steps, 0.0) / max(operations, 1)
+    corrected = {k: max(spent[k] - overhead * count[k], 0.0) for k in keys}
+    scale = step_us / max(sum(corrected.values()), 1e-30)
+    return {
+        "stage_us": {k: v * scale for k, v in corrected.items()},
+        "part_us": {k: max(part_time[k] - overhead * part_count[k], 0.0) * scale for k in PARTS},
+        "operations_per_step": {k: count[k] / n_steps for k in keys},
+        "profiled_step_us": profiled / devices / n_steps,
+        "profiler_overhead_us_per_operation": overhead,
     }
 
 
@@ -515,14 +578,22 @@ def report(doc: dict[str, Any]) -> None:
             f"{e['no_compact_first_s']:.1f} s)"
         )
     if doc["profile"]:
-        names = list(doc["profile"][0]["stage_us"])
-        print("\n| population | " + " | ".join(names) + " | step µs | per walker µs | HLO ops |")
-        print("|---" * (len(names) + 4) + "|")
+        names, parts = list(doc["profile"][0]["stage_us"]), list(doc["profile"][0]["part_us"])
+        print(
+            "\n| population | "
+            + " | ".join(names)
+            + " | step µs | per walker µs | "
+            + " | ".join(f"of which {n}" for n in parts)
+            + " | operations | HLO ops |"
+        )
+        print("|---" * (len(names) + len(parts) + 5) + "|")
         for r in doc["profile"]:
             cells = " | ".join(f"{r['stage_us'][n]:.0f}" for n in names)
+            inner = " | ".join(f"{r['part_us'][n]:.0f}" for n in parts)
+            ops = sum(r["operations_per_step"].values())
             print(
                 f"| {r['population']} | {cells} | {r['step_us']:.0f} | "
-                f"{r['walker_step_us']:.2f} | {r['hlo_ops_per_step']} |"
+                f"{r['walker_step_us']:.2f} | {inner} | {ops:.0f} | {r['hlo_ops_per_step']} |"
             )
     for t in doc["tail"]:
         print(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import os
@@ -78,6 +79,40 @@ def test_tiny_sweep_and_native_baseline(tmp_path):
     assert f"| 2 | {doc['results'][1]['rollouts_per_s']:.4g} |" in out
 
 
+def test_profile_attribution_by_hand():
+    spec = importlib.util.spec_from_file_location("rollouts_benchmark", SCRIPT)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    hlo = """
+  %fusion.1 = f32[2]{0} fusion(%p), kind=kLoop, metadata={op_name="jit(f)/while/body/actuate/fibre/add"}
+  %fusion.2 = f32[2]{0} fusion(%p), kind=kLoop, metadata={op_name="jit(f)/while/body/integrate/mjx/mul"}
+  %copy.3 = f32[2]{0} copy(%fusion.2)
+  ROOT %while.4 = (f32[2]{0}) while(%t), condition=%c, body=%b, metadata={op_name="jit(f)/while"}
+"""
+    names = ["actuate", "integrate"]
+    scopes = bench.hlo_scopes(hlo, names)
+    assert scopes == {
+        "fusion.1": ("actuate", "fibre"),
+        "fusion.2": ("integrate", "mjx"),
+        "copy.3": ("", ""),
+        "while.4": ("", ""),
+    }
+    # 2 steps on 1 device: the profiled operations take 4, 7 and 2 us per step (13); the loop
+    # (it runs the others) and a host event are not counted. The plain step takes 10 us, so the
+    # profiler added (26 - 20) / 6 = 1 us per operation.
+    ops = [("fusion.1", 4.0), ("fusion.2", 7.0), ("copy.3", 2.0)]
+    durations = [*ops, *ops, ("while.4", 100.0), ("PjitFunction", 50.0)]
+    out = bench.attribute(durations, scopes, names, 2, 1, 10.0)
+    assert out["profiler_overhead_us_per_operation"] == pytest.approx(1.0)
+    assert out["stage_us"] == pytest.approx({"actuate": 3.0, "integrate": 6.0, "other": 1.0})
+    assert out["part_us"] == pytest.approx({"mjx": 6.0, "solve": 0.0, "fibre": 3.0})
+    assert out["operations_per_step"] == {"actuate": 1, "integrate": 1, "other": 1}
+    assert out["profiled_step_us"] == pytest.approx(13.0)
+    # two devices: each step's device time is twice its wall time
+    two = bench.attribute(durations, scopes, names, 2, 2, 5.0)
+    assert two["stage_us"] == pytest.approx({"actuate": 1.5, "integrate": 3.0, "other": 0.5})
+
+
 @pytest.mark.slow
 def test_tiny_full_run(tmp_path):
     smoke = Path(__file__).resolve().parents[1] / "configs" / "smoke.yaml"
@@ -106,7 +141,7 @@ def test_tiny_full_run(tmp_path):
     assert g["grad_s"] > 0 and g["forward_s"] > 0
     # the per-stage profile: the stages' times add up to the step's, per walker is per step / P
     (prof,) = doc["profile"]
-    assert prof["population"] == 2 and list(prof["stage_us"]) == list(STAGE_NAMES)
+    assert prof["population"] == 2 and list(prof["stage_us"]) == [*STAGE_NAMES, "other"]
     assert sum(prof["stage_us"].values()) == pytest.approx(prof["step_us"])
     assert prof["walker_step_us"] == pytest.approx(prof["step_us"] / 2)
     assert prof["hlo_ops_per_step"] > 100

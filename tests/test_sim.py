@@ -160,8 +160,9 @@ def test_gradient_matches_central_differences_on_a_short_horizon():
 
 @pytest.mark.slow
 def test_truncated_gradient_cuts_the_state_derivative_at_window_starts(s):
-    """`window` = 20 of 40 steps: the same values, and the gradient of a rollout whose state is
-    cut (`stop_gradient`) by hand at steps 0 and 20; not the full gradient."""
+    """`window` = 20 of 40 steps: the same values, and the gradient of a rollout whose dynamic
+    state (all but the accumulated metrics) is cut (`stop_gradient`) by hand at steps 0 and 20;
+    not the full gradient, and not zero."""
     q0 = jnp.asarray(_p()[0])
 
     def work(q, window=0):
@@ -169,8 +170,12 @@ def test_truncated_gradient_cuts_the_state_derivative_at_window_starts(s):
 
     def by_hand(q):
         pp = Params.from_vector(q)
-        st = sim.run(s, jax.lax.stop_gradient(start.init(s, pp)), pp, 20)
-        return sim.run(s, jax.lax.stop_gradient(st), pp, 20).metrics.work_ce
+
+        def cut(st):
+            return jax.lax.stop_gradient(st).replace(metrics=st.metrics)
+
+        st = sim.run(s, cut(start.init(s, pp)), pp, 20)
+        return sim.run(s, cut(st), pp, 20).metrics.work_ce
 
     both = jax.jit(
         lambda q: [jax.value_and_grad(f)(q) for f in (lambda q: work(q, 20), by_hand, work)]

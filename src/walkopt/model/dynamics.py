@@ -9,6 +9,7 @@ solves its own system, with the implicit damping of the ground and the limits in
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 
 from walkopt.model.body import mjx
@@ -33,9 +34,11 @@ def euler(
     this is `mjx.step` under MuJoCo's Euler integrator. Returns the advanced data (its kinematic
     fields still those of the step start), the step start's mass matrix and qacc.
     """
-    d = smooth(mx, d)
-    mass_matrix = mjx.full_m(mx, d)
-    qacc = jnp.linalg.solve(mass_matrix + dt * damping, qfrc - d.qfrc_bias)
+    with jax.named_scope("mjx"):
+        d = smooth(mx, d)
+        mass_matrix = mjx.full_m(mx, d)
+    with jax.named_scope("solve"):
+        qacc = jnp.linalg.solve(mass_matrix + dt * damping, qfrc - d.qfrc_bias)
     qvel = d.qvel + dt * qacc
     d = d.replace(
         qfrc_applied=qfrc, qacc=qacc, qvel=qvel, qpos=d.qpos + dt * qvel, time=d.time + dt

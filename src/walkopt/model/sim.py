@@ -181,7 +181,8 @@ def actuate(sim: Simulator, x: Step) -> Step:
     stim = jnp.stack([s_sol, s_hfl, s_hex], axis=-1)
     act = muscle.activation_step(s.act, stim, dt)
 
-    fib = muscle.fibre_step(s.l_ce, k.q, s.clutch, p, act, dt, sim.cfg.fibre_iterations)
+    with jax.named_scope("fibre"):
+        fib = muscle.fibre_step(s.l_ce, k.q, s.clutch, p, act, dt, sim.cfg.fibre_iterations)
     l_ce, v_eff = fib.l_ce, fib.v_ce
     f_se, f_fibre, f_cl = muscle.tendon_forces(l_ce, k.q, s.clutch, p)
     pd = control.ankle_pd(fsm[:, 0], k.q[:, 2], k.qd[:, 2], p.theta_ref_a, cc)
@@ -318,7 +319,8 @@ def step(sim: Simulator, s: State, p: Params) -> tuple[State, Out]:
     """Advance one time step: the stages in order, then this step's trace sample."""
     x = Step(s0=s, s=s, p=p)
     for stage in STAGES:
-        x = stage(sim, x)
+        with jax.named_scope(stage.__name__):  # names the stage's operations in XLA profiles
+            x = stage(sim, x)
     return x.s, output(x)
 
 
@@ -371,14 +373,17 @@ def run(
     """Advance n_steps (a `lax.scan` without outputs); `remat` checkpoints each step for `jax.grad`.
 
     `window` > 0 truncates the gradient (truncated backpropagation through time): every `window`
-    steps the state's derivative is cut (`stop_gradient`), so `jax.grad` sums each window's local
-    sensitivity to the parameters from the window's start state. The values are unchanged.
+    steps the derivative of the dynamic state (body, muscles, clutches, gait) is cut
+    (`stop_gradient`) while the accumulated metrics keep theirs, so `jax.grad` of a metric sums
+    each step's contribution's sensitivity to the parameters through at most `window` steps of
+    dynamics. The values are unchanged.
     """
 
     def body_fn(c: State, _: None) -> tuple[State, None]:
         if window:
             cut = c.i % window == 0
-            c = jax.tree.map(lambda a: jnp.where(cut, jax.lax.stop_gradient(a), a), c)
+            cut_c = jax.tree.map(lambda a: jnp.where(cut, jax.lax.stop_gradient(a), a), c)
+            c = cut_c.replace(metrics=c.metrics)
         return step(sim, c, p)[0], None
 
     fn = jax.checkpoint(body_fn) if remat else body_fn
