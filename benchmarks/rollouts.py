@@ -325,7 +325,7 @@ def bench_stages(s: Any, p: Any, population: int, n_steps: int, repeats: int) ->
         jax.profiler.start_trace(folder, create_perfetto_trace=True)
         jax.block_until_ready(compiled(batch))
         jax.profiler.stop_trace()
-        (trace,) = glob.glob(f"{folder}/**/*.json.gz", recursive=True)
+        (trace,) = glob.glob(f"{folder}/**/perfetto_trace.json.gz", recursive=True)
         with gzip.open(trace) as f:
             events = json.load(f)["traceEvents"]
     durations = [(e["name"], e["dur"]) for e in events if e.get("ph") == "X" and "dur" in e]
