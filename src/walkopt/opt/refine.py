@@ -314,11 +314,9 @@ def _evaluate(
     metrics = objective.evaluate(points)
     costs = jnp.asarray(metrics["cost"])
     if cfg.method == "alpha":
-        plus = points[1 : 1 + cfg.samples]
-        sharding = population_sharding(cfg.samples)
-        grads = _gradients(plus if sharding is None else jax.device_put(plus, sharding),
-                           objective.smooth_cost)  # fmt: skip
-        known = _blend(costs, e, grads, z, cfg.smoothing_std)
+        plus, sharding = points[1 : 1 + cfg.samples], population_sharding(cfg.samples)
+        plus = plus if sharding is None else jax.device_put(plus, sharding)
+        known = _blend(costs, e, _gradients(plus, objective.smooth_cost), z, cfg.smoothing_std)
     else:
         known = _estimate(costs, e, z, cfg.smoothing_std)
     return costs[0], jnp.asarray(metrics["walked"])[0], known
