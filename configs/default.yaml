@@ -24,5 +24,7 @@ stages:
       init_std: 0.005
 refine:
   method: none                # docs/results.md: what the refinement gains per rollout
+pick:
+  candidates: 16              # walkers tried at half the time step (seed 3 needed its 10th best)
 output:
   dir: ../runs/default        # relative to this file's folder, as every path in a config
