@@ -99,9 +99,11 @@ def main() -> None:
     arms = [(m, w) for w in args.window_s for m in args.methods if not (m == "smoothed" and w)]
     for method, window in arms:
         rcfg = top.refine.model_copy(update={"method": method, "window_s": window})
-        # the objective's differentiable cost carries the window
-        arm_objective = make_objective(cfg.model_copy(update={"refine": rcfg}))
-        arm_objective = dataclasses.replace(arm_objective, x0=x0)
+        # the objective's differentiable cost carries the window: rebuilt only for another one
+        arm_objective = objective
+        if window != cfg.refine.window_s:
+            arm_objective = make_objective(cfg.model_copy(update={"refine": rcfg}))
+            arm_objective = dataclasses.replace(arm_objective, x0=x0)
         per = refine.rollouts_per_step(rcfg)
         iterations = args.budget // per - 1 if method == "smoothed" else args.gradient_iterations
         rcfg = rcfg.model_copy(update={"iterations": iterations})

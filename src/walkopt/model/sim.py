@@ -382,8 +382,9 @@ def run(
     def body_fn(c: State, _: None) -> tuple[State, None]:
         if window:
             cut = c.i % window == 0
-            cut_c = jax.tree.map(lambda a: jnp.where(cut, jax.lax.stop_gradient(a), a), c)
-            c = cut_c.replace(metrics=c.metrics)
+            dynamic = c.replace(metrics=None)  # the metrics are not cut
+            dynamic = jax.tree.map(lambda a: jnp.where(cut, jax.lax.stop_gradient(a), a), dynamic)
+            c = dynamic.replace(metrics=c.metrics)
         return step(sim, c, p)[0], None
 
     fn = jax.checkpoint(body_fn) if remat else body_fn
