@@ -19,7 +19,8 @@ Every figure is the median of --repeats runs after compilation; compile time is 
   reference population (256, or the largest measured); the full model's steps/s over it.
 - Early termination: one GA generation of random walkers around the literature set (many fall early)
   with `opt.walking.BatchRunner.run` compacting the survivors every chunk vs advancing the full batch.
-- Gradient: `jax.grad` of one rollout's cost of transport (checkpointed steps) vs the forward run.
+- Gradient: `jax.grad` of one rollout's cost of transport (checkpointed steps) vs the forward run,
+  and the same for a batch of 16 rollouts (vmapped, as the refinement's alpha method runs them).
 - Per-stage profile (P = 1, 16, 256, 1024; --quick: 1 and 256): the time per step of each stage of
   `sim.step` (sense, ground, gait, actuate, integrate, account) and of its costly parts (the MJX
   rigid-body stages, the linear solve, the fibre step), from XLA's own profile of the rollout
@@ -66,6 +67,7 @@ REFERENCE_POPULATION = 256  # population of the native C comparison and the head
 SECONDS, SECONDS_QUICK = 14.0, 1.0
 REPEATS, REPEATS_QUICK = 3, 2
 EARLY_POPULATION = 256
+GRADIENT_BATCH = 16  # rollouts of the batched gradient measurement (refine.samples' default)
 EARLY_SPREAD = 0.1  # std of the normalized random walkers around the literature set
 SEED = 0
 TAIL_CONFIG = "configs/default.yaml"
@@ -279,6 +281,12 @@ def bench_gradient(s: Any, p: Any, repeats: int) -> dict[str, Any]:
     grad, grad_compile, grad_temp = compile_timed(jax.grad(transport_cost), q)
     fwd_s = median_time(lambda: fwd(q), repeats)
     grad_s = median_time(lambda: grad(q), repeats)
+    # per rollout of a batch, as the refinement's alpha method differentiates its samples
+    qs = jnp.tile(q, (GRADIENT_BATCH, 1))
+    fwd_b = compile_timed(jax.vmap(transport_cost), qs)[0]
+    grad_b = compile_timed(jax.vmap(jax.grad(transport_cost)), qs)[0]
+    fwd_b_s = median_time(lambda: fwd_b(qs), repeats)
+    grad_b_s = median_time(lambda: grad_b(qs), repeats)
     return {
         "n_steps": n,
         "forward_s": fwd_s,
@@ -290,6 +298,10 @@ def bench_gradient(s: Any, p: Any, repeats: int) -> dict[str, Any]:
         "grad_temp_bytes": grad_temp,
         "grad_finite": bool(np.all(np.isfinite(np.asarray(grad(q))))),
         "peak_rss_delta_mib": peak_rss_mib() - rss0,
+        "batch": GRADIENT_BATCH,
+        "batch_forward_s": fwd_b_s,
+        "batch_grad_s": grad_b_s,
+        "batch_ratio": grad_b_s / fwd_b_s,
     }
 
 
@@ -614,7 +626,9 @@ def report(doc: dict[str, Any]) -> None:
             f"\ngradient of one {g['n_steps']}-step rollout: {g['grad_s']:.3g} s vs forward "
             f"{g['forward_s']:.3g} s ({g['ratio']:.2f}x); compile {g['grad_compile_s']:.1f} / "
             f"{g['forward_compile_s']:.1f} s; XLA temp {_mib(g['grad_temp_bytes'])} / "
-            f"{_mib(g['forward_temp_bytes'])} MiB; finite: {g['grad_finite']}"
+            f"{_mib(g['forward_temp_bytes'])} MiB; finite: {g['grad_finite']}; a batch of "
+            f"{g['batch']}: {g['batch_grad_s']:.3g} s vs {g['batch_forward_s']:.3g} s "
+            f"({g['batch_ratio']:.2f}x)"
         )
 
 

@@ -139,6 +139,9 @@ def test_tiny_full_run(tmp_path):
     assert g["n_steps"] == N_STEPS and g["grad_finite"]
     assert g["ratio"] == pytest.approx(g["grad_s"] / g["forward_s"])
     assert g["grad_s"] > 0 and g["forward_s"] > 0
+    assert g["batch"] == 16 and g["batch_ratio"] == pytest.approx(
+        g["batch_grad_s"] / g["batch_forward_s"]
+    )
     # the per-stage profile: the stages' times add up to the step's, per walker is per step / P
     (prof,) = doc["profile"]
     assert prof["population"] == 2 and list(prof["stage_us"]) == [*STAGE_NAMES, "other"]

@@ -129,3 +129,39 @@ def test_ga_start_from_a_parameter_file(tmp_path):
     cfg = config.parse_config({"ga": {"start": str(tmp_path / "best_params.json")}})
     obj = problem.walking_objective(cfg)
     np.testing.assert_allclose(params.to_physical(obj.x0), start, rtol=1e-5)
+
+
+def test_worse_takes_each_candidates_higher_cost_run():
+    a = {"cost": np.array([1.0, 5.0, 2.0]), "steps": np.array([1, 2, 3]), "e": np.zeros((3, 2))}
+    b = {"cost": np.array([3.0, 4.0, 2.0]), "steps": np.array([7, 8, 9]), "e": np.ones((3, 2))}
+    w = problem.worse(a, b)
+    np.testing.assert_array_equal(w["cost"], [3.0, 5.0, 2.0])
+    np.testing.assert_array_equal(w["steps"], [7, 2, 3])  # ties keep a
+    np.testing.assert_array_equal(w["e"], [[1, 1], [0, 0], [0, 0]])
+
+
+def test_half_timestep_cost_is_the_worse_of_both_time_steps():
+    """`cost.half_timestep`: each candidate's metrics are those of its worse run, at dt (worst of
+    the start speeds) or at dt / 2 (nominal start)."""
+    doc = {
+        "simulation": {"gait_cycles": 1, "time_limit_s": 1.0, "start_speed_factors": [0.95, 1.0]}
+    }
+    x = np.clip(params.to_normalized(params.defaults()) + _offsets(), 0, 1).astype(np.float32)
+    both = problem.walking_objective(config.parse_config({**doc, "cost": {"half_timestep": True}}))
+    at_dt = problem.walking_objective(config.parse_config(doc))
+    half = {
+        "simulation": {**doc["simulation"], "timestep_s": 0.00025, "start_speed_factors": [1.0]}
+    }
+    at_half = problem.walking_objective(config.parse_config(half))
+    m, a, h = ({k: np.asarray(v) for k, v in o.evaluate(x).items()} for o in (both, at_dt, at_half))
+    assert not np.array_equal(a["cost"], h["cost"])
+    np.testing.assert_array_equal(m["cost"], np.maximum(a["cost"], h["cost"]))
+    from_half = h["cost"] > a["cost"]
+    np.testing.assert_array_equal(
+        m["distance_m"], np.where(from_half, h["distance_m"], a["distance_m"])
+    )
+
+
+def _offsets() -> np.ndarray:
+    """Three candidates: the default set and two neighbours."""
+    return np.array([0.0, 0.02, -0.02], np.float32)[:, None] * np.ones(19, np.float32)

@@ -33,6 +33,7 @@ BAD_VALUES: dict[tuple[str, str], list] = {
     ("simulation", "start_speed_factors"): [[2.0], [], "1.0", [0.4, 1.0], [1.0] * 17],
     ("cost", "speed_range_m_s"): [[1.4, 1.1], [1.0], [0.0, 6.0], "fast"],
     ("cost", "speed_weight"): [-1, 1e4, "heavy"],
+    ("cost", "half_timestep"): ["yes please", 1],
     ("ga", "population"): [2, 0, 16.5, "many", True],
     ("ga", "generations"): [0, -1],
     ("ga", "mutation_std"): [0, 1.5],

@@ -121,10 +121,13 @@ class GA(_Section):
 
 class Cost(_Section):
     """The cost (paper eq. 6-8); `speed_range_m_s` adds `speed_weight` per m/s of mean walking
-    speed outside the range to c_mt (see `walkopt.cost.SpeedBand`); null is the paper's cost."""
+    speed outside the range to c_mt (see `walkopt.cost.SpeedBand`); null is the paper's cost.
+    `half_timestep` scores each candidate by the worse of its cost at the time step and at half of
+    it (nominal start), so the search sees whether its gait exists at both."""
 
     speed_range_m_s: Annotated[tuple[Number, Number], BeforeValidator(_list_as_tuple)] | None = None
     speed_weight: Number = Field(1.0, ge=0.0, le=1000.0)
+    half_timestep: bool = False
 
     @field_validator("speed_range_m_s")
     @classmethod

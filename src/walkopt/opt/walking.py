@@ -213,6 +213,14 @@ def worst_case(
     return {key: v[worst] for key, v in m.items()}
 
 
+def worse(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per candidate, the metrics of whichever of two runs has the higher cost (a on ties)."""
+    take_b = b["cost"] > a["cost"]
+    return {
+        k: np.where(take_b.reshape(-1, *([1] * (np.ndim(v) - 1))), b[k], v) for k, v in a.items()
+    }
+
+
 def _gather(tree: State, idx: jax.Array) -> State:
     """The walkers idx of a batched state."""
     return jax.tree.map(lambda x: x[idx], tree)
@@ -245,9 +253,16 @@ def walking_objective(cfg: Config) -> Objective:
 
     factors = np.asarray(cfg.simulation.start_speed_factors, np.float32)
 
+    halved_runner: list[BatchRunner] = []  # built on first use (`cost.half_timestep`)
+
     def evaluate(x: jax.Array) -> dict[str, jax.Array]:
         p = params.to_physical(np.clip(np.asarray(x, np.float32), 0.0, 1.0))
-        return {k: jnp.asarray(v) for k, v in worst_case(runner, p, factors).items()}
+        m = worst_case(runner, p, factors)
+        if cfg.cost.half_timestep:
+            if not halved_runner:
+                halved_runner.append(batch_runner(convergence.half_timestep(cfg)))
+            m = worse(m, worst_case(halved_runner[0], p, np.ones(1, np.float32)))
+        return {k: jnp.asarray(v) for k, v in m.items()}
 
     window = round(float(cfg.refine.window_s) / s.cfg.dt)
 
