@@ -74,16 +74,35 @@ def test_speed_band_adds_its_weight_per_m_s_outside_the_band():
     )  # 0.8 m/s
     c_mt = 420.0 / (mass * 9.81 * 12.0)
     assert float(cost.mean_speed(walker)) == pytest.approx(0.8)
-    slow = cost.SpeedBand(1.0, 1.5, weight=2.0)
+    slow = cost.Bands(speed=cost.Band(1.0, 1.5, weight=2.0))
     assert float(cost.cost(walker, mass, slow)) == pytest.approx(c_mt + 2.0 * 0.2)
-    fast = cost.SpeedBand(0.5, 0.7, weight=1.0)
+    fast = cost.Bands(speed=cost.Band(0.5, 0.7, weight=1.0))
     assert float(cost.cost(walker, mass, fast)) == pytest.approx(c_mt + 0.1)
-    inside = cost.SpeedBand(0.7, 0.9)
+    inside = cost.Bands(speed=cost.Band(0.7, 0.9))
     assert float(cost.cost(walker, mass, inside)) == pytest.approx(c_mt)
     # a fall keeps eq. 6 whatever the band
     fell = _metrics(distance=2.5, steps=4, cycles=2, fallen=True, fall_time=3.1)
     assert float(cost.cost(fell, mass, slow)) == pytest.approx(10.0 / 6.5)
     assert float(cost.mean_speed(fell)) == 0.0
+
+
+def test_step_length_band_adds_its_weight_per_m_outside_the_band():
+    """12 m in 20 steps: 0.6 m per step; with the speed band too, both penalties add."""
+    mass = 81.9
+    walker = _metrics(
+        distance=12.0, steps=20, cycles=10, work_ce=420.0, done=True, finish_time=15.0
+    )
+    c_mt = 420.0 / (mass * 9.81 * 12.0)
+    assert float(cost.mean_step_length(walker)) == pytest.approx(0.6)
+    short = cost.Bands(step=cost.Band(0.7, 0.85, weight=0.5))
+    assert float(cost.cost(walker, mass, short)) == pytest.approx(c_mt + 0.5 * 0.1)
+    long = cost.Bands(step=cost.Band(0.4, 0.5, weight=2.0))
+    assert float(cost.cost(walker, mass, long)) == pytest.approx(c_mt + 2.0 * 0.1)
+    both = cost.Bands(speed=cost.Band(1.0, 1.5, weight=2.0), step=cost.Band(0.7, 0.85, weight=0.5))
+    assert float(cost.cost(walker, mass, both)) == pytest.approx(c_mt + 0.4 + 0.05)
+    fell = _metrics(distance=2.5, steps=4, cycles=2, fallen=True, fall_time=3.1)
+    assert float(cost.cost(fell, mass, short)) == pytest.approx(10.0 / 6.5)
+    assert float(cost.mean_step_length(fell)) == 0.0
 
 
 def test_config_speed_band_reaches_the_rollout_cost():
@@ -103,6 +122,15 @@ def test_config_speed_band_reaches_the_rollout_cost():
     # the differentiable cost carries the band too (its unchunked rollout differs in roundoff)
     g = banded.smooth_cost(jax.numpy.asarray(x[0]))
     assert float(g) == pytest.approx(b["cost"], abs=0.01)
+    # a step-length band from the config: D / N outside [0.1, 0.2] m costs its weight per m
+    stepped = problem.walking_objective(
+        config.parse_config(
+            {**doc, "cost": {"step_length_range_m": [0.1, 0.2], "step_length_weight": 2.0}}
+        )
+    )
+    c = {k: np.asarray(v)[0] for k, v in stepped.evaluate(x).items()}
+    step = a["distance_m"] / a["steps"]
+    assert step > 0.2 and c["cost"] == pytest.approx(a["cost"] + 2.0 * (step - 0.2), rel=1e-5)
 
 
 def test_a_real_fall_gets_the_fall_cost():

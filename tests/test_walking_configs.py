@@ -34,6 +34,8 @@ BAD_VALUES: dict[tuple[str, str], list] = {
     ("cost", "speed_range_m_s"): [[1.4, 1.1], [1.0], [0.0, 6.0], "fast"],
     ("cost", "speed_weight"): [-1, 1e4, "heavy"],
     ("cost", "half_timestep"): ["yes please", 1],
+    ("cost", "step_length_range_m"): [[0.9, 0.7], [0.7], [0.5, 2.5], "long"],
+    ("cost", "step_length_weight"): [-1, 1e4, "heavy"],
     ("ga", "population"): [2, 0, 16.5, "many", True],
     ("ga", "generations"): [0, -1],
     ("ga", "mutation_std"): [0, 1.5],

@@ -121,20 +121,29 @@ class GA(_Section):
 
 class Cost(_Section):
     """The cost (paper eq. 6-8); `speed_range_m_s` adds `speed_weight` per m/s of mean walking
-    speed outside the range to c_mt (see `walkopt.cost.SpeedBand`); null is the paper's cost.
+    speed outside the range to c_mt, `step_length_range_m` adds `step_length_weight` per m of mean
+    step length outside it (see `walkopt.model.cost.Bands`); null is the paper's cost.
     `half_timestep` scores each candidate by the worse of its cost at the time step and at half of
     it (nominal start), so the search sees whether its gait exists at both."""
 
     speed_range_m_s: Annotated[tuple[Number, Number], BeforeValidator(_list_as_tuple)] | None = None
     speed_weight: Number = Field(1.0, ge=0.0, le=1000.0)
+    step_length_range_m: (
+        Annotated[tuple[Number, Number], BeforeValidator(_list_as_tuple)] | None
+    ) = None
+    step_length_weight: Number = Field(1.0, ge=0.0, le=1000.0)
     half_timestep: bool = False
 
-    @field_validator("speed_range_m_s")
+    @field_validator("speed_range_m_s", "step_length_range_m")
     @classmethod
-    def _range_ordered(cls, v: tuple[float, float] | None) -> tuple[float, float] | None:
-        if v is not None and not 0.0 <= v[0] < v[1] <= 5.0:
+    def _range_ordered(
+        cls, v: tuple[float, float] | None, info: ValidationInfo
+    ) -> tuple[float, float] | None:
+        top = {"speed_range_m_s": 5.0, "step_length_range_m": 2.0}[info.field_name]
+        if v is not None and not 0.0 <= v[0] < v[1] <= top:
             raise ValueError(
-                f"cost.speed_range_m_s: must be [low, high] with 0 <= low < high <= 5, got {list(v)}"
+                f"cost.{info.field_name}: must be [low, high] with 0 <= low < high <= {top:g}, "
+                f"got {list(v)}"
             )
         return v
 

@@ -6,9 +6,11 @@ D the distance walked (m), N the number of steps, W+ the positive CE work of the
 both legs (J). D and W+ cover exactly the required gait cycles (the metrics freeze at the last heel
 strike), so walking on does not change the cost and standing still never scores well.
 
-The paper leaves the walking speed free. With a `SpeedBand` [v_lo, v_hi] a walker pays
-w * (max(v_lo - v, 0) + max(v - v_hi, 0)) on top of c_mt, v = D / T its mean speed over the gait
-cycles (T their duration): economy at a chosen speed, as a designer asks for it.
+The paper leaves the walking speed and the step length free. With a `Band` [lo, hi] on a gait
+measure x a walker pays w * (max(lo - x, 0) + max(x - hi, 0)) on top of c_mt (`Bands`): the mean
+speed v = D / T over the gait cycles (T their duration; w per m/s) and the mean step length D / N
+(w per m): economy at a chosen speed and step length (so cadence), as a designer or a treadmill
+protocol asks for it.
 """
 
 from __future__ import annotations
@@ -34,12 +36,20 @@ def fall_cost(distance: jnp.ndarray, steps: jnp.ndarray) -> jnp.ndarray:
 
 
 @dataclasses.dataclass(frozen=True)
-class SpeedBand:
-    """Mean walking speeds (m/s) the cost accepts as they are; outside, `weight` per m/s is added."""
+class Band:
+    """Values of a gait measure the cost accepts as they are; outside, `weight` per unit is added."""
 
     low: float
     high: float
     weight: float = 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Bands:
+    """The cost's optional bands: mean walking speed (m/s) and mean step length (m)."""
+
+    speed: Band | None = None
+    step: Band | None = None
 
 
 def mean_speed(m: Metrics) -> jnp.ndarray:
@@ -47,15 +57,23 @@ def mean_speed(m: Metrics) -> jnp.ndarray:
     return jnp.where(m.done, m.distance / jnp.where(m.done, m.finish_time, 1.0), 0.0)
 
 
-def speed_penalty(speed: jnp.ndarray, band: SpeedBand) -> jnp.ndarray:
-    """w * (max(v_lo - v, 0) + max(v - v_hi, 0)), dimensionless like c_mt."""
-    return band.weight * (jnp.maximum(band.low - speed, 0.0) + jnp.maximum(speed - band.high, 0.0))
+def mean_step_length(m: Metrics) -> jnp.ndarray:
+    """D / N over the completed gait cycles (m); 0 for a walker that has not completed them."""
+    return jnp.where(m.done, m.distance / jnp.maximum(m.steps, 1), 0.0)
 
 
-def cost(m: Metrics, mass: float, band: SpeedBand | None = None) -> jnp.ndarray:
-    """Paper eq. 6: c_mt (+ the speed band's penalty) for a walker that completed the gait cycles,
+def band_penalty(value: jnp.ndarray, band: Band) -> jnp.ndarray:
+    """w * (max(lo - x, 0) + max(x - hi, 0)), dimensionless like c_mt."""
+    return band.weight * (jnp.maximum(band.low - value, 0.0) + jnp.maximum(value - band.high, 0.0))
+
+
+def cost(m: Metrics, mass: float, bands: Bands | None = None) -> jnp.ndarray:
+    """Paper eq. 6: c_mt (+ the bands' penalties) for a walker that completed the gait cycles,
     else 10 / (D + N)."""
     walked = cost_of_transport(m.work_ce, mass, m.distance)
-    if band is not None:
-        walked = walked + speed_penalty(mean_speed(m), band)
+    bands = bands or Bands()
+    if bands.speed is not None:
+        walked = walked + band_penalty(mean_speed(m), bands.speed)
+    if bands.step is not None:
+        walked = walked + band_penalty(mean_step_length(m), bands.step)
     return jnp.where(m.done, walked, fall_cost(m.distance, m.steps))

@@ -57,13 +57,19 @@ def sim_config(cfg: Config) -> SimConfig:
     )
 
 
-def speed_band(cfg: Config) -> cost_mod.SpeedBand | None:
-    """The cost's speed band of a validated config (None: the paper's cost)."""
+def bands(cfg: Config) -> cost_mod.Bands:
+    """The cost's speed and step-length bands of a validated config (none: the paper's cost)."""
     c = cfg.cost
-    if c.speed_range_m_s is None:
-        return None
-    low, high = c.speed_range_m_s
-    return cost_mod.SpeedBand(float(low), float(high), float(c.speed_weight))
+
+    def band(span: tuple[float, float] | None, weight: float) -> cost_mod.Band | None:
+        return (
+            None if span is None else cost_mod.Band(float(span[0]), float(span[1]), float(weight))
+        )
+
+    return cost_mod.Bands(
+        speed=band(c.speed_range_m_s, c.speed_weight),
+        step=band(c.step_length_range_m, c.step_length_weight),
+    )
 
 
 def start_point(cfg: Config) -> np.ndarray:
@@ -72,10 +78,8 @@ def start_point(cfg: Config) -> np.ndarray:
     return START[name]() if name in START else params.load_json(name)
 
 
-def metrics(
-    s: Simulator, st: State, band: cost_mod.SpeedBand | None = None
-) -> dict[str, jnp.ndarray]:
-    """Named metrics of a (batch of) final state(s); the cost with the speed band, if any."""
+def metrics(s: Simulator, st: State, band: cost_mod.Bands | None = None) -> dict[str, jnp.ndarray]:
+    """Named metrics of a (batch of) final state(s); the cost with the bands, if any."""
     m = st.metrics
     t = st.data.time
     return {
@@ -115,7 +119,7 @@ class BatchRunner:
 
     s: Simulator
     chunk_steps: int
-    band: cost_mod.SpeedBand | None = None
+    band: cost_mod.Bands | None = None
     min_bucket: int = MIN_BUCKET
 
     def __post_init__(self) -> None:
@@ -195,7 +199,7 @@ class BatchRunner:
 def batch_runner(cfg: Config) -> BatchRunner:
     """The simulator of a config with its batch runner, in chunks of `simulation.chunk_s`."""
     s = sim.build(sim_config(cfg))
-    return BatchRunner(s, max(1, round(float(cfg.simulation.chunk_s) / s.cfg.dt)), speed_band(cfg))
+    return BatchRunner(s, max(1, round(float(cfg.simulation.chunk_s) / s.cfg.dt)), bands(cfg))
 
 
 def worst_case(
