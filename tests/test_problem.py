@@ -168,6 +168,7 @@ def test_worse_takes_each_candidates_higher_cost_run():
     np.testing.assert_array_equal(w["e"], [[1, 1], [0, 0], [0, 0]])
 
 
+@pytest.mark.slow
 def test_half_timestep_cost_is_the_worse_of_both_time_steps():
     """`cost.half_timestep`: each candidate's metrics are those of its worse run, at dt (worst of
     the start speeds) or at dt / 2 (nominal start)."""
