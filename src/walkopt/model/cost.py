@@ -1,4 +1,4 @@
-"""The cost of a rollout (Endo & Herr eq. 6-8), optionally with a walking-speed band.
+"""The cost of a rollout (Endo & Herr eq. 6-8), optionally with walking-speed and step-length bands.
 
     cost = 10 / (D + N)        if the walker falls (or has not completed the gait cycles in time)
          = c_mt = W+ / (M D)   otherwise, with M the body weight (N),
@@ -52,6 +52,9 @@ class Bands:
     step: Band | None = None
 
 
+NO_BANDS = Bands()  # the paper's cost
+
+
 def mean_speed(m: Metrics) -> jnp.ndarray:
     """D / T over the completed gait cycles (m/s); 0 for a walker that has not completed them."""
     return jnp.where(m.done, m.distance / jnp.where(m.done, m.finish_time, 1.0), 0.0)
@@ -67,13 +70,11 @@ def band_penalty(value: jnp.ndarray, band: Band) -> jnp.ndarray:
     return band.weight * (jnp.maximum(band.low - value, 0.0) + jnp.maximum(value - band.high, 0.0))
 
 
-def cost(m: Metrics, mass: float, bands: Bands | None = None) -> jnp.ndarray:
+def cost(m: Metrics, mass: float, bands: Bands = NO_BANDS) -> jnp.ndarray:
     """Paper eq. 6: c_mt (+ the bands' penalties) for a walker that completed the gait cycles,
     else 10 / (D + N)."""
     walked = cost_of_transport(m.work_ce, mass, m.distance)
-    bands = bands or Bands()
-    if bands.speed is not None:
-        walked = walked + band_penalty(mean_speed(m), bands.speed)
-    if bands.step is not None:
-        walked = walked + band_penalty(mean_step_length(m), bands.step)
+    for measure, band in ((mean_speed, bands.speed), (mean_step_length, bands.step)):
+        if band is not None:
+            walked = walked + band_penalty(measure(m), band)
     return jnp.where(m.done, walked, fall_cost(m.distance, m.steps))

@@ -78,12 +78,14 @@ def start_point(cfg: Config) -> np.ndarray:
     return START[name]() if name in START else params.load_json(name)
 
 
-def metrics(s: Simulator, st: State, band: cost_mod.Bands | None = None) -> dict[str, jnp.ndarray]:
+def metrics(
+    s: Simulator, st: State, bands: cost_mod.Bands = cost_mod.NO_BANDS
+) -> dict[str, jnp.ndarray]:
     """Named metrics of a (batch of) final state(s); the cost with the bands, if any."""
     m = st.metrics
     t = st.data.time
     return {
-        "cost": cost_mod.cost(m, s.cfg.mass, band),
+        "cost": cost_mod.cost(m, s.cfg.mass, bands),
         "walked": m.done,
         "fell": m.fallen,
         "distance_m": m.distance,
@@ -119,16 +121,16 @@ class BatchRunner:
 
     s: Simulator
     chunk_steps: int
-    band: cost_mod.Bands | None = None
+    bands: cost_mod.Bands = cost_mod.NO_BANDS
     min_bucket: int = MIN_BUCKET
 
     def __post_init__(self) -> None:
-        s, n, band = self.s, self.chunk_steps, self.band
+        s, n, bands = self.s, self.chunk_steps, self.bands
         init = jax.vmap(lambda p, v: start.init(s, Params.from_vector(p), v))
         advance = jax.vmap(lambda st, p: sim.run(s, st, Params.from_vector(p), n))
         object.__setattr__(self, "_init", jax.jit(init))
         object.__setattr__(self, "_advance", jax.jit(advance))
-        object.__setattr__(self, "_metrics", jax.jit(lambda st: metrics(s, st, band)))
+        object.__setattr__(self, "_metrics", jax.jit(lambda st: metrics(s, st, bands)))
         object.__setattr__(self, "_gather", jax.jit(_gather))
         object.__setattr__(self, "_scatter", jax.jit(_scatter))
 
@@ -253,7 +255,7 @@ def walking_objective(cfg: Config) -> Objective:
     """The Endo & Herr walking model over the normalized 19-parameter box."""
     x0 = np.asarray(params.to_normalized(start_point(cfg)), np.float32)
     runner = batch_runner(cfg)
-    s, band = runner.s, runner.band
+    s, cost_bands = runner.s, runner.bands
 
     factors = np.asarray(cfg.simulation.start_speed_factors, np.float32)
 
@@ -274,7 +276,7 @@ def walking_objective(cfg: Config) -> Objective:
     def smooth_cost(x: jax.Array) -> jax.Array:
         p = params.to_physical(jnp.clip(x, 0.0, 1.0))
         st = sim.rollout(s, Params.from_vector(p), remat=True, window=window)
-        return cost_mod.cost(st.metrics, s.cfg.mass, band)
+        return cost_mod.cost(st.metrics, s.cfg.mass, cost_bands)
 
     # traces for analysis run a few cycles past the cost's horizon (steady-state averaging)
     long = sim.build(
