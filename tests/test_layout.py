@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import numpy as np
@@ -98,3 +99,21 @@ def test_parameter_pytree_has_the_table_order():
     p = params.Params.from_vector(params.defaults())
     for i, name in enumerate(params.NAMES):
         assert float(getattr(p, name)) == np.float32(params.defaults()[i])
+
+
+def test_the_model_record_lists_every_parameter_as_declared():
+    """docs/model.md's parameter table: literature value, default, bounds and scale of the code."""
+    doc = (SRC.parents[1] / "docs" / "model.md").read_text()
+    for p in params.PARAMETERS:
+        unit = re.escape(p.unit.replace("*", "·"))  # the record writes N·m for the code's N*m
+        row = re.search(rf"^\| `{p.name}` \| {unit} \|(.*)$", doc, re.MULTILINE)
+        assert row, p.name
+        literature, default, bounds, scale = (c.strip() for c in row.group(1).split("|")[:4])
+        lower, upper = (float(b) for b in bounds.split(".."))
+        assert np.allclose(
+            [float(literature), float(default), lower, upper],
+            [p.literature, p.default, p.lower, p.upper],
+            rtol=5e-3,
+            atol=0.0,
+        ), p.name
+        assert scale == ("log" if p.log else "linear"), p.name
