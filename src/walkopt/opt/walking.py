@@ -251,23 +251,28 @@ def _shard_tree(tree: State) -> State:
     return jax.tree.map(_shard, tree)
 
 
-def walking_objective(cfg: Config) -> Objective:
-    """The Endo & Herr walking model over the normalized 19-parameter box."""
+def walking_objective(cfg: Config, runner: BatchRunner | None = None) -> Objective:
+    """The Endo & Herr walking model over the normalized 19-parameter box (`runner`: the batch
+    runner of `cfg`, if one is built already)."""
     x0 = np.asarray(params.to_normalized(start_point(cfg)), np.float32)
-    runner = batch_runner(cfg)
+    runner = batch_runner(cfg) if runner is None else runner
     s, cost_bands = runner.s, runner.bands
 
     factors = np.asarray(cfg.simulation.start_speed_factors, np.float32)
 
-    halved_runner: list[BatchRunner] = []  # built on first use (`cost.half_timestep`)
+    halved_runner: list[BatchRunner] = []  # the runner at dt / 2, built on first use
+
+    def half_runner() -> BatchRunner:
+        """The batch runner at dt / 2 that `cost.half_timestep` and `check` share."""
+        if not halved_runner:
+            halved_runner.append(batch_runner(convergence.half_timestep(cfg)))
+        return halved_runner[0]
 
     def evaluate(x: jax.Array) -> dict[str, jax.Array]:
         p = params.to_physical(np.clip(np.asarray(x, np.float32), 0.0, 1.0))
         m = worst_case(runner, p, factors)
         if cfg.cost.half_timestep:
-            if not halved_runner:
-                halved_runner.append(batch_runner(convergence.half_timestep(cfg)))
-            m = worse(m, worst_case(halved_runner[0], p, np.ones(1, np.float32)))
+            m = worse(m, worst_case(half_runner(), p, np.ones(1, np.float32)))
         return {k: jnp.asarray(v) for k, v in m.items()}
 
     window = round(float(cfg.refine.window_s) / s.cfg.dt)
@@ -327,7 +332,7 @@ def walking_objective(cfg: Config) -> Objective:
     def check(x: np.ndarray) -> dict:
         """The walker at dt and dt / 2 (`convergence`): tables, changes, whether it converged."""
         if not halved:
-            halved.append(walking_objective(convergence.half_timestep(cfg)))
+            halved.append(walking_objective(convergence.half_timestep(cfg), half_runner()))
         full, half = convergence.table(objective, x), convergence.table(halved[0], x)
         tolerance = float(cfg.pick.half_timestep_tolerance)
         return io.jsonable({"dt": full, "dt/2": half, **convergence.compare(full, half, tolerance)})
