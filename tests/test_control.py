@@ -53,7 +53,7 @@ def _run(hip_switch_on_hs: bool = False, cycles: tuple | None = None):
     def step(g, signals):
         ld, kn, kv = signals
         ev = control.detect_events(g, ld[None], kn[None], kv[None], BW)
-        g, before = control.update_fsm(g, ev, ld[None], kv[None], DT, cc, BW)
+        g, before, _ = control.update_fsm(g, ev, ld[None], kv[None], DT, cc, BW)
         return g, (g.fsm[0], ev[0], control.clutch_engage(before, g.fsm)[0])
 
     signals = (jnp.asarray(load), jnp.asarray(knee), jnp.asarray(knee_vel))
@@ -88,7 +88,7 @@ def test_max_stance_flexion_waits_for_foot_flat():
     )  # fmt: skip
     cc = control.ControlConstants()
     ev = control.detect_events(g, jnp.zeros((1, 2)), jnp.array([0.2]), jnp.array([-1.0]), BW)
-    new, before = control.update_fsm(g, ev, jnp.zeros((1, 2)), jnp.array([-1.0]), DT, cc, BW)
+    new, before, _ = control.update_fsm(g, ev, jnp.zeros((1, 2)), jnp.array([-1.0]), DT, cc, BW)
     assert bool(ev[0, 0]) and int(new.fsm[0, 1]) == 2
     engage = np.asarray(control.clutch_engage(before, new.fsm))[0]
     assert engage[0] and not engage[4]  # KHA engages at toe off, AKP does not

@@ -16,6 +16,7 @@ from jax import Array
 from jax.typing import ArrayLike
 
 from walkopt.model.params import Params
+from walkopt.model.tangent import with_tangent
 from walkopt.model.vocab import CLUTCHES
 
 # Rows [hip, knee, ankle]: dlength/dq. Biarticular moment arms from Geyer & Herr 2010 (hamstrings
@@ -75,14 +76,17 @@ def init_state(lengths: ArrayLike, engaged: ArrayLike) -> ClutchState:
     )
 
 
-def clutch_update(state: ClutchState, length: ArrayLike, engage: ArrayLike) -> ClutchState:
+def clutch_update(
+    state: ClutchState, length: ArrayLike, engage: ArrayLike, latch_shift: ArrayLike | None = None
+) -> ClutchState:
     """Advance the clutches to the current ``length`` given a one-sample ``engage`` command.
 
     An engaged, loaded clutch whose stretch is back to <= 0 releases (paper Fig. 2: "disengaged
     automatically when its series spring returns to its equilibrium position after a
     storage-release cycle"); an engaged clutch whose stretch exceeds LOAD_EPS becomes loaded.
     ``engage`` then latches rest = length and engages, also re-latching an engaged clutch, so it
-    must be the state-machine transition, not the state level.
+    must be the state-machine transition, not the state level. `latch_shift` (`model.timing`: the
+    engagement's carrier times -dlength over a step) adds its derivative to a latched rest.
     """
     engage = jnp.asarray(engage, bool)
     stretch = length - state.rest
@@ -91,7 +95,9 @@ def clutch_update(state: ClutchState, length: ArrayLike, engage: ArrayLike) -> C
     loaded = engaged & (state.loaded | (stretch > LOAD_EPS))
     return ClutchState(
         engaged=engaged | engage,
-        rest=jnp.where(engage, length, state.rest),
+        rest=jnp.where(
+            engage, length if latch_shift is None else with_tangent(length, latch_shift), state.rest
+        ),
         loaded=loaded & ~engage,
     )
 

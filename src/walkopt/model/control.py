@@ -41,13 +41,16 @@ they are read in its state (a knee velocity sign change elsewhere is not "max st
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import operator
 
 import jax.numpy as jnp
 from flax import struct
 
 from walkopt.model.muscle import S_MIN
 from walkopt.model.params import Params
+from walkopt.model.tangent import with_tangent
 from walkopt.model.vocab import EVENTS
 
 HS_LOAD = 0.01  # BW, heel-strike threshold on leg load
@@ -109,9 +112,35 @@ def _swing_max_flexion(g: GaitState, knee_vel: jnp.ndarray) -> jnp.ndarray:
     return g.flexed | ((g.knee_vel > 0.0) & (knee_vel <= 0.0))
 
 
-def _go(state: jnp.ndarray, src: int, event: jnp.ndarray, dst: int) -> jnp.ndarray:
-    """One FSM transition src -> dst on event."""
-    return jnp.where((state == src) & event, dst, state)
+def _go(
+    state: jnp.ndarray,
+    src: int,
+    dst: int,
+    events: tuple[jnp.ndarray, ...],
+    phases: tuple[jnp.ndarray, ...] | None,
+    carried: tuple[jnp.ndarray, jnp.ndarray] | None,
+) -> tuple[jnp.ndarray, tuple[jnp.ndarray, jnp.ndarray] | None]:
+    """One FSM transition src -> dst on any of `events`; with `phases` (their `model.timing`
+    carriers) the first fired event's carrier is added to `carried` = (entered, left) [..., 5] at
+    dst and src."""
+    fire = (state == src) & functools.reduce(operator.or_, events)
+    if carried is not None:
+        phase = phases[-1]
+        for event, p in zip(events[-2::-1], phases[-2::-1], strict=True):
+            phase = jnp.where(event, p, phase)
+        d = jnp.where(fire, phase, 0.0)
+        carried = (carried[0].at[..., dst].add(d), carried[1].at[..., src].add(d))
+    return jnp.where(fire, dst, state), carried
+
+
+@struct.dataclass
+class Switching:
+    """`model.timing` carriers of one step's FSM transitions per leg, FSM and state [2, 3, 5] (the
+    state's number indexes the last axis): `entered` sums the transitions into a state, `weight`
+    is entered minus left, the correction to the state's 0/1 indicator."""
+
+    entered: jnp.ndarray
+    weight: jnp.ndarray
 
 
 def update_fsm(
@@ -122,21 +151,45 @@ def update_fsm(
     dt: float,
     cc: ControlConstants,
     bw: float,
-) -> tuple[GaitState, jnp.ndarray]:
-    """Apply the transitions of the module docstring; returns the new state and the FSM [2, 3] before.
+    phases: jnp.ndarray | None = None,
+) -> tuple[GaitState, jnp.ndarray, Switching | None]:
+    """Apply the transitions of the module docstring; returns the new state, the FSM [2, 3] before
+    and, given the events' carriers `phases` [2, 6] (`model.timing`), the transitions' carriers.
 
     load [2, 2] and knee_vel [2] are this step's point loads and knee velocity; they become the
     detector's memory.
     """
-    to, k48, maxext, hs, ff, maxflex = (ev[..., i] for i in range(len(EVENTS)))
-    a, k, h = g.fsm[..., 0], g.fsm[..., 1], g.fsm[..., 2]
-    a = _go(_go(_go(a, 3, hs, 1), 1, ff, 2), 2, to, 3)
-    k = _go(k, 4, maxflex | to, 1)
-    k = _go(k, 1, to, 2)
-    k = _go(k, 2, k48 | hs, 3)
-    k = _go(k, 3, maxext | hs, 4)
-    h = _go(h, 1, hs | (maxext & (not cc.hip_switch_on_hs)), 2)
-    h = _go(h, 2, to, 1)
+    n = len(EVENTS)
+    on = dict(zip(EVENTS, (ev[..., i] for i in range(n)), strict=True))
+    ph = (
+        None
+        if phases is None
+        else dict(zip(EVENTS, (phases[..., i] for i in range(n)), strict=True))
+    )
+
+    def fsm(state: jnp.ndarray, *moves: tuple) -> tuple[jnp.ndarray, Switching | None]:
+        zero = jnp.zeros((*state.shape, 5), jnp.result_type(float))
+        carried = None if ph is None else (zero, zero)
+        for src, dst, names in moves:
+            phs = None if ph is None else tuple(ph[e] for e in names)
+            state, carried = _go(state, src, dst, tuple(on[e] for e in names), phs, carried)
+        return state, carried
+
+    hip_on = ("HS",) if cc.hip_switch_on_hs else ("HS", "MAXEXT")
+    a, ca = fsm(g.fsm[..., 0], (3, 1, ("HS",)), (1, 2, ("FF",)), (2, 3, ("TO",)))
+    k, ck = fsm(
+        g.fsm[..., 1],
+        (4, 1, ("MAXFLEX", "TO")),
+        (1, 2, ("TO",)),
+        (2, 3, ("K48", "HS")),
+        (3, 4, ("MAXEXT", "HS")),
+    )
+    h, ch = fsm(g.fsm[..., 2], (1, 2, hip_on), (2, 1, ("TO",)))
+    switching = None
+    if ph is not None:
+        entered, left = (jnp.stack([c[i] for c in (ca, ck, ch)], axis=-2) for i in range(2))
+        switching = Switching(entered=entered, weight=entered - left)
+    to, hs, ff = on["TO"], on["HS"], on["FF"]
     stance = (g.stance | hs) & ~to
     swing = ~stance & ~to
     new = g.replace(
@@ -148,27 +201,40 @@ def update_fsm(
         knee_vel=knee_vel,
         unloaded_time=jnp.where(load.sum(-1) < OFF_LOAD * bw, g.unloaded_time + dt, 0.0),
     )
-    return new, g.fsm
+    return new, g.fsm, switching
+
+
+CLUTCH_ENTRIES = ((1, 2), (1, 3), (1, 4), (1, 3), (1, 1), (0, 1))
+"""(FSM, state) whose entry engages each clutch, in clutch order (KHA, KHP, KEX, KFL, AKP, ADF):
+KHA on knee state 2, KHP and KFL on knee 3, KEX on knee 4, AKP on knee 1, ADF on ankle 1."""
 
 
 def clutch_engage(before: jnp.ndarray, after: jnp.ndarray) -> jnp.ndarray:
-    """Clutch engage events [2, 6] in clutch order (KHA, KHP, KEX, KFL, AKP, ADF) from FSM entries.
+    """Clutch engage events [2, 6] in clutch order from FSM entries (`CLUTCH_ENTRIES`)."""
+    return jnp.stack(
+        [(after[..., j] == s) & (before[..., j] != s) for j, s in CLUTCH_ENTRIES], axis=-1
+    )
 
-    KHA on knee state 2, KHP and KFL on knee 3, KEX on knee 4, AKP on knee 1, ADF on ankle 1.
-    """
 
-    def enters(j: int, s: int) -> jnp.ndarray:
-        return (after[..., j] == s) & (before[..., j] != s)
-
-    k2, k3 = enters(1, 2), enters(1, 3)
-    return jnp.stack([k2, k3, enters(1, 4), k3, enters(1, 1), enters(0, 1)], axis=-1)
+def clutch_entry_phases(sw: Switching) -> jnp.ndarray:
+    """The `model.timing` carriers [2, 6] of the entries that engage each clutch."""
+    return jnp.stack([sw.entered[..., j, s] for j, s in CLUTCH_ENTRIES], axis=-1)
 
 
 def soleus_stimulation(
-    ankle_state: jnp.ndarray, f_sol_delayed: jnp.ndarray, g_ap: jnp.ndarray, cc: ControlConstants
+    ankle_state: jnp.ndarray,
+    f_sol_delayed: jnp.ndarray,
+    g_ap: jnp.ndarray,
+    cc: ControlConstants,
+    weight: jnp.ndarray | None = None,
 ) -> jnp.ndarray:
-    """Paper eq. 3: S = S0 + G F_SOL(t - 20 ms) in ankle state 2 (FF to TO), else S0."""
-    s = jnp.where(ankle_state == 2, cc.s0 + g_ap * f_sol_delayed, cc.s0)
+    """Paper eq. 3: S = S0 + G F_SOL(t - 20 ms) in ankle state 2 (FF to TO), else S0.
+
+    `weight`: the `Switching.weight` carrier of ankle state 2 (`model.timing`), if any."""
+    feedback = g_ap * f_sol_delayed
+    s = jnp.where(ankle_state == 2, cc.s0 + feedback, cc.s0)
+    if weight is not None:
+        s = with_tangent(s, weight * feedback)
     return jnp.clip(s, S_MIN, S_MAX)
 
 
@@ -178,17 +244,21 @@ def hip_stimulation(
     thigh: jnp.ndarray,
     p: Params,
     cc: ControlConstants,
+    weight: jnp.ndarray | None = None,
 ) -> tuple[jnp.ndarray, jnp.ndarray]:
     """Paper eq. 4-5 -> (S_HFL, S_HEX) per leg.
 
     hat = delayed (pitch, pitch rate) of the HAT, forward lean +; thigh = delayed (angle, rate) [2, 2]
     of each thigh w.r.t. the vertical, forward +; the gains and references are p's kp_h, kd_h,
     theta_h_ref (HAT) and kp_t, kd_t, theta_t_ref (thigh). u = k_p (theta - theta_ref) + k_d theta_dot: u > 0 (leaning/swung too far forward)
-    stimulates the extensor, u < 0 the flexor.
+    stimulates the extensor, u < 0 the flexor. `weight`: the `Switching.weight` carrier of hip
+    state 2 (`model.timing`), if any.
     """
     u_hat = p.kp_h * (hat[0] - p.theta_h_ref) + p.kd_h * hat[1]
     u_thigh = p.kp_t * (thigh[..., 0] - p.theta_t_ref) + p.kd_t * thigh[..., 1]
     u = jnp.where(hip_state == 2, u_hat, u_thigh)
+    if weight is not None:
+        u = with_tangent(u, weight * (u_hat - u_thigh))
     return jnp.clip(cc.s0 - u, S_MIN, S_MAX), jnp.clip(cc.s0 + u, S_MIN, S_MAX)
 
 
@@ -198,9 +268,14 @@ def ankle_pd(
     qd: jnp.ndarray,
     ref: jnp.ndarray,
     cc: ControlConstants,
+    weight: jnp.ndarray | None = None,
 ) -> jnp.ndarray:
-    """Low-gain swing ankle PD (paper II.B.1), active in ankle state 3 only (N*m, dorsiflexion +)."""
-    return jnp.where(ankle_state == 3, cc.kp_ankle * (ref - q) - cc.kd_ankle * qd, 0.0)
+    """Low-gain swing ankle PD (paper II.B.1), active in ankle state 3 only (N*m, dorsiflexion +).
+
+    `weight`: the `Switching.weight` carrier of ankle state 3 (`model.timing`), if any."""
+    pd = cc.kp_ankle * (ref - q) - cc.kd_ankle * qd
+    tau = jnp.where(ankle_state == 3, pd, 0.0)
+    return tau if weight is None else with_tangent(tau, weight * pd)
 
 
 @struct.dataclass

@@ -36,6 +36,8 @@ from walkopt.model import (
     ledger,
     muscle,
     start,
+    tangent,
+    timing,
 )
 from walkopt.model.body import mjx
 from walkopt.model.params import Params
@@ -108,6 +110,8 @@ class Step:
     grf: jnp.ndarray | None = None  # [4, 2] ground forces (F_x, F_y) at the contact points
     ground_damping: jnp.ndarray | None = None  # [4, 2] their damping -dF/dv
     events: jnp.ndarray | None = None  # [2, 6] bool, `vocab.EVENTS` order
+    phases: jnp.ndarray | None = None  # [2, 6] their timing carriers (`model.timing`), if on
+    switching: control.Switching | None = None  # the FSM transitions' carriers, if on
     engage: jnp.ndarray | None = None  # [2, 6] bool, clutches engaging this step
     a: Actuation | None = None
     flows: ledger.Flows | None = None  # work of every source over the step
@@ -161,10 +165,19 @@ def ground(sim: Simulator, x: Step) -> Step:
 
 def gait(sim: Simulator, x: Step) -> Step:
     """Gait events, FSM transitions and which clutches engage."""
-    load, k = x.grf[:, 1].reshape(2, 2), x.k
-    ev = control.detect_events(x.s.gait, load, k.q[:, 1], k.qd[:, 1], sim.bw)
-    g, before = control.update_fsm(x.s.gait, ev, load, k.qd[:, 1], sim.cfg.dt, sim.cc, sim.bw)
-    return x.replace(s=x.s.replace(gait=g), events=ev, engage=control.clutch_engage(before, g.fsm))
+    load, k, s = x.grf[:, 1].reshape(2, 2), x.k, x.s
+    ev = control.detect_events(s.gait, load, k.q[:, 1], k.qd[:, 1], sim.bw)
+    ts, ph = s.timing, None
+    if sim.cfg.event_timing:
+        ts, ph = timing.event_phases(ts, s.gait, load, k.q[:, 1], k.qd[:, 1], sim.bw)
+    g, before, sw = control.update_fsm(s.gait, ev, load, k.qd[:, 1], sim.cfg.dt, sim.cc, sim.bw, ph)
+    return x.replace(
+        s=s.replace(gait=g, timing=ts),
+        events=ev,
+        phases=ph,
+        switching=sw,
+        engage=control.clutch_engage(before, g.fsm),
+    )
 
 
 def actuate(sim: Simulator, x: Step) -> Step:
@@ -176,8 +189,11 @@ def actuate(sim: Simulator, x: Step) -> Step:
     _, f_fibre0, _ = muscle.tendon_forces(s.l_ce, k.q, s.clutch, p)
     delay_ap, f_sol_d = control.delay_push(s.delay_ap, f_fibre0[:, 0], s.i)
     delay_hip, hip_d = control.delay_push(s.delay_hip, k.hip, s.i)
-    s_sol = control.soleus_stimulation(fsm[:, 0], f_sol_d, p.g_ap, cc)
-    s_hfl, s_hex = control.hip_stimulation(fsm[:, 2], hip_d[:2], hip_d[2:].reshape(2, 2), p, cc)
+    w = None if x.switching is None else x.switching.weight  # [2, 3, 5] (`model.timing`)
+    w_sol, w_pd, w_hat = (None, None, None) if w is None else (w[:, 0, 2], w[:, 0, 3], w[:, 2, 2])
+    s_sol = control.soleus_stimulation(fsm[:, 0], f_sol_d, p.g_ap, cc, w_sol)
+    hat_d, thigh_d = hip_d[:2], hip_d[2:].reshape(2, 2)
+    s_hfl, s_hex = control.hip_stimulation(fsm[:, 2], hat_d, thigh_d, p, cc, w_hat)
     stim = jnp.stack([s_sol, s_hfl, s_hex], axis=-1)
     act = muscle.activation_step(s.act, stim, dt)
 
@@ -185,7 +201,7 @@ def actuate(sim: Simulator, x: Step) -> Step:
         fib = muscle.fibre_step(s.l_ce, k.q, s.clutch, p, act, dt, sim.cfg.fibre_iterations)
     l_ce, v_eff = fib.l_ce, fib.v_ce
     f_se, f_fibre, f_cl = muscle.tendon_forces(l_ce, k.q, s.clutch, p)
-    pd = control.ankle_pd(fsm[:, 0], k.q[:, 2], k.qd[:, 2], p.theta_ref_a, cc)
+    pd = control.ankle_pd(fsm[:, 0], k.q[:, 2], k.qd[:, 2], p.theta_ref_a, cc, w_pd)
     lim, lim_d = contact.limit_torques(k.q, k.qd, sim.lim)
     torque = (
         muscle.mtu_torques(f_se, k.q)
@@ -194,6 +210,8 @@ def actuate(sim: Simulator, x: Step) -> Step:
         + jnp.zeros((2, 3)).at[:, 2].set(pd)
     )
     pd_damping = jnp.where(fsm[:, 0] == 3, cc.kd_ankle, 0.0)
+    if w_pd is not None:
+        pd_damping = tangent.with_tangent(pd_damping, w_pd * cc.kd_ankle)
     a = Actuation(
         torque=torque,
         unit_force=_in_units_order(f_fibre, f_cl),
@@ -223,7 +241,11 @@ def integrate(sim: Simulator, x: Step) -> Step:
     energy of the step start and the work of every source over the step go to the ledger.
     """
     dt, k, a, s = sim.cfg.dt, x.k, x.a, x.s
-    cl = clutch.clutch_update(s.clutch, clutch.unit_lengths(k.q, x.s0.l_ce[:, 0]), x.engage)
+    shift = None
+    if x.switching is not None:  # the latch moved to the interpolated event time (model.timing)
+        dl = clutch.unit_lengths(dt * k.qd, a.l_ce[:, 0] - x.s0.l_ce[:, 0])  # over the step
+        shift = -control.clutch_entry_phases(x.switching) * dl
+    cl = clutch.clutch_update(s.clutch, clutch.unit_lengths(k.q, x.s0.l_ce[:, 0]), x.engage, shift)
     qfrc = jnp.einsum("pci,pc->i", k.jac, x.grf).at[3:].add(a.torque.reshape(-1))
     big_d = jnp.einsum("pci,pc,pcj->ij", k.jac, x.ground_damping, k.jac)
     big_d = big_d.at[3:, 3:].add(jnp.diag(a.damping.reshape(-1)))
@@ -289,6 +311,11 @@ def account(sim: Simulator, x: Step) -> Step:
     t = new.data.time
     xh = new.data.qpos[0]
     done = cycles >= sim.cfg.gait_cycles
+    if x.phases is not None:  # the last heel strike at its interpolated time (model.timing)
+        back = jnp.where(done & ~m.done, x.phases[0, control.EVENTS.index("HS")], 0.0)
+        work_ce = tangent.with_tangent(work_ce, -back * jnp.sum(x.flows.ce_pos))
+        xh = tangent.with_tangent(xh, -back * (xh - s.data.qpos[0]))
+        t = tangent.with_tangent(t, -back * dt)
     finite = jnp.all(jnp.isfinite(new.data.qpos)) & jnp.all(jnp.isfinite(new.data.qvel))
     finite &= jnp.all(jnp.isfinite(new.l_ce))
     low = new.data.qpos[1] + sim.hip_height < FALL_HIP_FRACTION * sim.hip_height

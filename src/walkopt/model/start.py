@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from walkopt.model import clutch, contact, control, kinematics, ledger, muscle, reference
+from walkopt.model import clutch, contact, control, kinematics, ledger, muscle, reference, timing
 from walkopt.model.body import mjx
 from walkopt.model.kinematics import Geometry
 from walkopt.model.params import Params
@@ -128,6 +128,8 @@ def init(sim: Simulator, p: Params, speed_factor: jnp.ndarray | float = 1.0) -> 
             knee_vel=d.qvel[3:].reshape(2, 3)[:, 1],
             flexed=jnp.zeros(2, bool),
         ),
+        # the start counts as fully loaded: no event at the first step carries a timing
+        timing=timing.init(jnp.full((2, 2), sim.bw, d.qpos.dtype), q[:, 1]),
         clutch=cl,
         l_ce=l_ce,
         act=act,

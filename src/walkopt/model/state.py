@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 from flax import struct
 
-from walkopt.model import body, clutch, contact, control, ledger, muscle
+from walkopt.model import body, clutch, contact, control, ledger, muscle, timing
 from walkopt.model.body import mjx
 from walkopt.model.kinematics import Geometry
 from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS, GRAVITY
@@ -30,6 +30,7 @@ class SimConfig:
     time_limit: float = 20.0  # s
     hip_switch_on_hs: bool = False
     fibre_iterations: int = muscle.FIBRE_ITERATIONS  # Newton steps of the fibre's backward Euler
+    event_timing: bool = False  # carry the events' timing into derivatives (`model.timing`)
 
     @property
     def n_steps(self) -> int:
@@ -93,6 +94,7 @@ class State:
     data: mjx.Data
     ground: contact.ContactState  # [4] points: heel_r, toe_r, heel_l, toe_l
     gait: control.GaitState
+    timing: timing.TimingState  # event timing memory (`SimConfig.event_timing`; else unchanged)
     clutch: clutch.ClutchState  # [2, 6]
     l_ce: jnp.ndarray  # [2, 3] fibre lengths of SOL, HFL, HEX (m)
     act: jnp.ndarray  # [2, 3] activations
