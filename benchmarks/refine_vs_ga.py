@@ -2,7 +2,8 @@
 
     python benchmarks/refine_vs_ga.py [--config configs/default.yaml]
         [--params examples/example_run/best_params.json] [--budget 384] [--seeds 2]
-        [--methods smoothed adam alpha] [--window-s 0 0.6] [--skip-ga] [--json PATH]
+        [--methods smoothed adam alpha] [--window-s 0 0.6] [--event-timing 0 1] [--skip-ga]
+        [--json PATH]
 
 Both arms start at a walker's point and are scored with the settings of the config's last stage
 (its cost and start speeds, so every candidate evaluation is that stage's rollouts):
@@ -15,7 +16,9 @@ Both arms start at a walker's point and are scored with the settings of the conf
   evaluation plus `jax.grad` of the nominal rollout each; alpha (the alpha-order blend) as many
   steps, each a smoothed step's evaluations plus `samples` gradients; compare them by wall time.
   --window-s lists the pathwise gradients' windows (0: the whole rollout; W > 0: truncated to
-  windows of W s, arms named "... window W s"; the smoothed arm has no window).
+  windows of W s, arms named "... window W s"; the smoothed arm has no window); --event-timing 1
+  adds arms whose pathwise gradients carry the events' timing (`walkopt.model.timing`, "... event
+  timing").
 Printed per arm and seed: the best cost, the relative gain over the start, evaluations used and
 wall time (compilation included: both arms compile on their first call).
 """
@@ -50,6 +53,14 @@ def main() -> None:
     )
     parser.add_argument(
         "--window-s", type=float, nargs="+", default=[0.0], help="gradient windows (s; 0: whole)"
+    )
+    parser.add_argument(
+        "--event-timing",
+        type=int,
+        nargs="+",
+        choices=(0, 1),
+        default=[0],
+        help="pathwise gradients without (0) and / or with (1) the events' timing",
     )
     parser.add_argument("--skip-ga", action="store_true", help="run the refinement arms only")
     parser.add_argument("--json", metavar="PATH")
@@ -96,19 +107,31 @@ def main() -> None:
         state = ga.evolve(state, objective.evaluate, generations)
         wall = time.perf_counter() - t
         record("GA", seed, float(state.best_cost), (generations + 1) * cfg.ga.population, wall)
-    arms = [(m, w) for w in args.window_s for m in args.methods if not (m == "smoothed" and w)]
-    for method, window in arms:
-        rcfg = top.refine.model_copy(update={"method": method, "window_s": window})
-        # the objective's differentiable cost carries the window: rebuilt only for another one
+    arms = [
+        (m, w, bool(e))
+        for e in args.event_timing
+        for w in args.window_s
+        for m in args.methods
+        if not (m == "smoothed" and (w or e))
+    ]
+    for method, window, timing in arms:
+        rcfg = top.refine.model_copy(
+            update={"method": method, "window_s": window, "event_timing": timing}
+        )
+        # the objective's differentiable cost carries window and timing: rebuilt for others only
         arm_objective = objective
-        if window != cfg.refine.window_s:
+        if (window, timing) != (cfg.refine.window_s, cfg.refine.event_timing):
             arm_objective = make_objective(cfg.model_copy(update={"refine": rcfg}))
             arm_objective = dataclasses.replace(arm_objective, x0=x0)
         per = refine.rollouts_per_step(rcfg)
         iterations = args.budget // per - 1 if method == "smoothed" else args.gradient_iterations
         rcfg = rcfg.model_copy(update={"iterations": iterations})
         sampled = method in refine.SAMPLED
-        name = f"refine {method}" + (f" window {window:g} s" if window else "")
+        name = (
+            f"refine {method}"
+            + (f" window {window:g} s" if window else "")
+            + (" event timing" if timing else "")
+        )
         for seed in range(args.seeds if sampled else 1):  # adam is deterministic
             rcfg = rcfg.model_copy(update={"seed": seed})
             t = time.perf_counter()

@@ -168,6 +168,9 @@ class Refine(_Section):
     window_s: Number = Field(0.0, ge=0.0, le=1000.0)
     """Truncated gradient (adam, lbfgs, alpha): the state's derivative is cut every `window_s` of
     simulated time (s; 0 = the whole rollout), see `walkopt.model.sim.run`."""
+    event_timing: bool = False
+    """The pathwise gradients (adam, lbfgs, alpha) also see how the parameters move the gait
+    events in time (`walkopt.model.timing`); the rollouts are unchanged."""
 
 
 class Pick(_Section):

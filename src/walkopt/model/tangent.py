@@ -2,8 +2,9 @@
 `with_tangent`, a value that takes another expression's derivative on top of its own.
 
 Together they let `model.timing` give `jax.grad` the effect of *when* a gait event happens without
-touching the rollout: `with_tangent(x, dx)` is x in value (dx is not even computed in a rollout
-that is not differentiated), and x's derivative plus dx's under `jax.jvp` / `jax.grad`.
+touching the rollout: `with_tangent(x, dx)` is x in value, bit for bit (dx's value is not used, so
+XLA drops its computation from a rollout that is not differentiated), and x's derivative plus
+dx's under `jax.jvp` / `jax.grad`.
 """
 
 from __future__ import annotations

@@ -3,20 +3,21 @@
 The rollout switches its state machines, clutch latches and the cost's last heel strike at whole
 time steps, so `jax.grad` of a rollout sees none of the parameters' effect on *when* an event
 happens (the pathwise gradient of a hybrid system without its jump terms). With
-`SimConfig.event_timing` on, every event also yields a carrier phi, a number whose value is exactly
-0 and whose derivative is that of the fraction of the step by which the event, linearly
-interpolated between the two samples of its threshold signal, preceded the step's end: for a
-signal s that crosses 0 upwards between samples s_prev < 0 <= s,
+`SimConfig.event_timing` on, every event also yields a carrier phi (`tangent.crossing`), a number
+whose value is exactly 0 and whose derivative is that of the fraction of the step by which the
+event, linearly interpolated between the two samples of its threshold signal, preceded the later
+sample: for a signal s that crosses 0 upwards between samples s_prev < 0 <= s,
 
-    phi = (s - stop_gradient(s)) / stop_gradient(s - s_prev),    d phi = ds / (s - s_prev),
+    d phi = ds / (s - s_prev),
 
-the event time's first-order sensitivity -ds / s_dot in steps (the saltation term of hybrid-system
+the event time's first-order sensitivity -ds / s_dot in steps (the jump terms of hybrid-system
 sensitivity analysis, e.g. Hiskens & Pai 2000, with the crossing interpolated within the step).
-Each consequence of an event then takes phi times its jump: a controller output switching from u_a
-to u_b adds phi (u_b - u_a), a clutch latching its rest at length L adds -phi dL (dL the length's
-change over a step), the cost's last heel strike takes phi of the last step's work, distance and
-time off. Values are unchanged (0 added, bit for bit), so the rollout, the energy books and every
-metric are the model's own; only derivatives change. Signals (per leg, `control` thresholds):
+Each consequence of an event then takes phi times its jump as a derivative only
+(`tangent.with_tangent`): a controller output switching from u_a to u_b gets phi (u_b - u_a), a
+clutch latching its rest at length L gets -phi dL (dL the length's change over a step), the
+cost's last heel strike takes phi of the last step's work, distance and time off. The rollout is
+bit for bit unchanged, so its values, the energy books and every metric are the model's own; only
+derivatives change. Signals (per leg, `control` thresholds):
 
   HS       leg load - 1 % BW
   FF       min(heel, ball load) - 0.1 % BW
@@ -27,7 +28,8 @@ metric are the model's own; only derivatives change. Signals (per leg, `control`
   K48      48 deg - knee angle if the knee passed 48 deg in this step, else -(knee velocity) (K48 at
            the swing knee's maximum flexion)
 
-Not carried: the ground points' stick/slip switch and stick anchor, and falls.
+Not carried: the ground points' stick/slip switch and stick anchor, falls, and events at the first
+step (the start counts as fully loaded).
 """
 
 from __future__ import annotations

@@ -276,11 +276,14 @@ def walking_objective(cfg: Config, runner: BatchRunner | None = None) -> Objecti
         return {k: jnp.asarray(v) for k, v in m.items()}
 
     window = round(float(cfg.refine.window_s) / s.cfg.dt)
+    s_grad = (
+        sim.build(dataclasses.replace(s.cfg, event_timing=True)) if cfg.refine.event_timing else s
+    )
 
     @jax.jit
     def smooth_cost(x: jax.Array) -> jax.Array:
         p = params.to_physical(jnp.clip(x, 0.0, 1.0))
-        st = sim.rollout(s, Params.from_vector(p), remat=True, window=window)
+        st = sim.rollout(s_grad, Params.from_vector(p), remat=True, window=window)
         return cost_mod.cost(st.metrics, s.cfg.mass, cost_bands)
 
     # traces for analysis run a few cycles past the cost's horizon (steady-state averaging)
