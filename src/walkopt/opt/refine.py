@@ -18,7 +18,8 @@ Two gradients:
   r = 2 sqrt(v0): the first-order samples are trusted only as far as they agree with the
   zeroth-order ones, which a jump in the cost (a gait event) makes them fail.
 With `refine.window_s` > 0 the pathwise gradients (adam, lbfgs, alpha) are truncated to windows of
-that length (`walkopt.model.sim.run`).
+that length (`walkopt.model.sim.run`); with `refine.event_timing` they also carry how the
+parameters move the gait events in time (`walkopt.model.timing`).
 
 A step is accepted only if the true cost (`objective.evaluate` on the candidate) goes down and a
 walking candidate keeps walking; otherwise the old point is kept and, for Adam, the learning rate is
