@@ -50,7 +50,6 @@ def main() -> None:
     def true_cost(points: np.ndarray) -> np.ndarray:
         return np.asarray(objective.evaluate(np.clip(points, 0.0, 1.0))["cost"])
 
-    start = float(true_cost(x0[None])[0])
     eye = H * np.eye(x0.size, dtype=np.float32)
     both = true_cost(np.concatenate([x0 + eye, x0 - eye]))
     fd = (both[: x0.size] - both[x0.size :]) / (2 * H)
@@ -74,6 +73,16 @@ def main() -> None:
             g = np.asarray(jax.jit(jax.grad(c))(jnp.asarray(x0)))
             directions[f"{cycles} cycles" + (", event timing" if timing else "")] = g
     etas = np.asarray(args.steps, np.float32)
+    rng = np.random.default_rng(0)
+    randoms = rng.standard_normal((args.random, x0.size)).astype(np.float32)
+    units = [g / np.linalg.norm(g) for g in directions.values()] + [
+        e / np.linalg.norm(e) for e in randoms
+    ]
+    # every probe and the start in one batch: other batch shapes round differently in float32
+    points = x0[None, None] - etas[None, :, None] * np.asarray(units)[:, None]
+    costs = true_cost(np.concatenate([x0[None], points.reshape(-1, x0.size)]))
+    start, change = float(costs[0]), (costs[1:].reshape(len(units), etas.size) - costs[0])
+    change = change / start
     print(f"start {args.params}: cost {start:.5g} under the last stage of {args.config}\n")
     print(
         "| direction | cosine with the difference | "
@@ -82,23 +91,16 @@ def main() -> None:
     )
     print("|---|---|" + "---|" * len(etas))
     rows = []
-    for name, g in directions.items():
-        unit = g / np.linalg.norm(g)
-        costs = true_cost(x0[None] - etas[:, None] * unit[None])
-        change = (costs - start) / start
+    for (name, g), ch in zip(directions.items(), change, strict=False):
         cosine = float(g @ fd / (np.linalg.norm(g) * np.linalg.norm(fd)))
         rows.append(
             {"direction": name, "cosine": cosine, "grad_norm": float(np.linalg.norm(g)),
-             "costs": costs.tolist(), "change": change.tolist()}
+             "change": ch.tolist()}
         )  # fmt: skip
-        print(f"| {name} | {cosine:.2f} | " + " | ".join(f"{c:+.2%}" for c in change) + " |")
+        print(f"| {name} | {cosine:.2f} | " + " | ".join(f"{c:+.2%}" for c in ch) + " |")
+    rest = change[len(directions) :]
     if args.random:
-        e = np.random.default_rng(0).standard_normal((args.random, x0.size)).astype(np.float32)
-        e /= np.linalg.norm(e, axis=1, keepdims=True)
-        points = x0[None, None] - etas[None, :, None] * e[:, None]
-        change = true_cost(points.reshape(-1, x0.size)).reshape(args.random, etas.size) - start
-        change /= start
-        for label, value in (("median", np.median(change, 0)), ("best", change.min(0))):
+        for label, value in (("median", np.median(rest, 0)), ("best", rest.min(0))):
             rows.append({"direction": f"{args.random} random, {label}", "change": value.tolist()})
             print(
                 f"| {args.random} random directions, {label} | - | "
