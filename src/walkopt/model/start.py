@@ -129,7 +129,9 @@ def init(sim: Simulator, p: Params, speed_factor: jnp.ndarray | float = 1.0) -> 
             flexed=jnp.zeros(2, bool),
         ),
         # the start counts as fully loaded: no event at the first step carries a timing
-        timing=timing.init(jnp.full((2, 2), sim.bw, d.qpos.dtype), q[:, 1]),
+        timing=timing.init(jnp.full((2, 2), sim.bw, d.qpos.dtype), q[:, 1])
+        if sim.cfg.event_timing
+        else None,
         clutch=cl,
         l_ce=l_ce,
         act=act,

@@ -94,7 +94,7 @@ class State:
     data: mjx.Data
     ground: contact.ContactState  # [4] points: heel_r, toe_r, heel_l, toe_l
     gait: control.GaitState
-    timing: timing.TimingState  # event timing memory (`SimConfig.event_timing`; else unchanged)
+    timing: timing.TimingState | None  # event timing memory (None without `event_timing`)
     clutch: clutch.ClutchState  # [2, 6]
     l_ce: jnp.ndarray  # [2, 3] fibre lengths of SOL, HFL, HEX (m)
     act: jnp.ndarray  # [2, 3] activations
