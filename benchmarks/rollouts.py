@@ -9,9 +9,9 @@ Every figure is the median of --repeats runs after compilation; compile time is 
 - Full model: `jax.jit(jax.vmap(sim.rollout))` of --seconds simulated time (14 s ~ 10 gait cycles
   at the paper's 1.43 s stride; 28000 steps at dt = 0.5 ms) for each population, the batch split
   over all devices when their number divides it. On CPU a population above 256 per device runs
-  as consecutive batches of that size, as in the search (`batches`; one batch of 512 per device
-  deadlocks in LAPACK's batched LU). A walker that falls is frozen but still computed, so this is
-  the cost of full-length rollouts; steps/s = P * n_steps / time.
+  as consecutive batches of that size, as in the search (`batches`), and also in one call
+  (`one_call_steps_per_s`). A walker that falls is frozen but still computed, so this is the
+  cost of full-length rollouts; steps/s = P * n_steps / time.
 - One device: the same sweep (--quick: the reference population only) in a subprocess started
   with --devices 1 (jax fixes the device count when it is imported); the speedup of all devices.
 - Native MuJoCo C: `mujoco.rollout` (one thread per core) stepping the same MJCF for the same time
@@ -146,38 +146,58 @@ def compile_timed(fn: Callable, *example: Any) -> tuple[Any, float, int | None]:
 
 
 def bench_population(s: Any, p: Any, population: int, repeats: int) -> dict[str, Any]:
-    """Full-length rollouts of a population of copies of p, split over the devices if they divide it."""
+    """Full-length rollouts of a population of copies of p, split over the devices if they divide it.
+
+    Run as the search runs it (consecutive batches of `max_batch` on CPU) and, if that takes more
+    than one batch, also in one call (`one_call_*`)."""
+    from walkopt.opt.walking import max_batch
+
+    size = max_batch(population)
+    batches = -(-population // size)
+    rss0 = peak_rss_mib()
+    run_s, compile_s, temp, sharded = _timed_call(s, p, size, batches, repeats)
+    row = {
+        "population": population,
+        "batches": batches,
+        "rollouts_per_s": population / run_s,
+        "steps_per_s": population * s.cfg.n_steps / run_s,
+        "compile_s": compile_s,
+        "run_s": run_s,
+        "sharded": sharded,
+        "temp_bytes": temp,
+        "peak_rss_delta_mib": peak_rss_mib() - rss0,
+    }
+    if batches > 1:
+        one_s, one_compile_s, one_temp, _ = _timed_call(s, p, population, 1, repeats)
+        row |= {
+            "one_call_steps_per_s": population * s.cfg.n_steps / one_s,
+            "one_call_compile_s": one_compile_s,
+            "one_call_temp_bytes": one_temp,
+        }
+    return row
+
+
+def _timed_call(
+    s: Any, p: Any, size: int, calls: int, repeats: int
+) -> tuple[float, float, int | None, bool]:
+    """Median seconds of `calls` consecutive rollout calls of `size` copies of p; compile seconds,
+    XLA temporaries and whether the batch is split over the devices."""
     import jax
     import jax.numpy as jnp
     import numpy as np
 
     from walkopt.model import params, sim
     from walkopt.opt.sharding import population_sharding
-    from walkopt.opt.walking import max_batch
 
-    n = s.cfg.n_steps
-    size = max_batch(population)
-    batches = -(-population // size)
     batch = jnp.asarray(np.tile(np.asarray(p, np.float32), (size, 1)))
     sharding = population_sharding(size)
     if sharding is not None:
         batch = jax.device_put(batch, sharding)
-    rss0 = peak_rss_mib()
     compiled, compile_s, temp = compile_timed(
-        jax.vmap(lambda q: sim.rollout(s, params.Params.from_vector(q), n)), batch
+        jax.vmap(lambda q: sim.rollout(s, params.Params.from_vector(q), s.cfg.n_steps)), batch
     )
-    run_s = median_time(lambda: [compiled(batch) for _ in range(batches)], repeats)
-    return {
-        "population": population,
-        "batches": batches,
-        "rollouts_per_s": population / run_s,
-        "steps_per_s": population * n / run_s,
-        "compile_s": compile_s,
-        "run_s": run_s,
-        "sharded": sharding is not None,
-        "temp_bytes": temp,
-        "peak_rss_delta_mib": peak_rss_mib() - rss0,
-    }
+    run_s = median_time(lambda: [compiled(batch) for _ in range(calls)], repeats)
+    return run_s, compile_s, temp, sharding is not None
 
 
 def bench_native(s: Any, batch: int, repeats: int, chunk: int = 1000) -> dict[str, Any]:
@@ -571,6 +591,18 @@ def report(doc: dict[str, Any]) -> None:
         print(
             f"| {r['population']} | {r['run_s']:.3g} | {_mib(r['temp_bytes'])} | "
             f"{r['peak_rss_delta_mib']:.0f} |"
+        )
+    calls = [r for r in doc["results"] if "one_call_steps_per_s" in r]
+    if calls:
+        print(
+            "\n| population | batches | steps/s | in one call: steps/s | compile s | XLA temp MiB |"
+        )
+        print("|---|---|---|---|---|---|")
+    for r in calls:
+        print(
+            f"| {r['population']} | {r['batches']} | {r['steps_per_s']:.4g} | "
+            f"{r['one_call_steps_per_s']:.4g} | {r['one_call_compile_s']:.1f} | "
+            f"{_mib(r['one_call_temp_bytes'])} |"
         )
     if native:
         c = doc["native_c"]

@@ -1,5 +1,9 @@
 """The step's rigid-body update (`model.dynamics.euler`) against MuJoCo C as the oracle."""
 
+import os
+import subprocess
+import sys
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -71,3 +75,54 @@ def test_smooth_gives_mass_matrix_bias_and_com_of_mujoco_c() -> None:
     np.testing.assert_allclose(np.asarray(mjx.full_m(mx, d)), full, rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(np.asarray(d.qfrc_bias), data.qfrc_bias, rtol=1e-4, atol=1e-3)
     np.testing.assert_allclose(np.asarray(d.subtree_com[1]), data.subtree_com[1], atol=1e-6)
+
+
+@pytest.mark.parametrize("calls", [1, 2.02, 3])
+def test_solve_is_jnp_linalg_solve_bit_for_bit(calls: float) -> None:
+    """Values and gradient (through both operands) equal `jnp.linalg.solve`'s under `vmap`, for a
+    batch within one LU call, one that the chunking cannot divide evenly and one of three calls."""
+    size = int(calls * dynamics.LU_CHUNK * jax.device_count())
+    ka, kb = jax.random.split(jax.random.PRNGKey(0))
+    a = jax.random.normal(ka, (size, 9, 9)) + 4.0 * jnp.eye(9)
+    b = jax.random.normal(kb, (size, 9))
+    w = jnp.linspace(-1.0, 1.0, 9)
+
+    def loss(fn, a, b):
+        return jnp.sum(jax.vmap(fn)(a, b) * w)
+
+    new = jax.jit(jax.vmap(dynamics.solve))(a, b)
+    ref = jax.jit(jax.vmap(jnp.linalg.solve))(a, b)
+    np.testing.assert_array_equal(np.asarray(new), np.asarray(ref))
+    np.testing.assert_allclose(np.asarray(jnp.einsum("bij,bj->bi", a, new)), b, atol=1e-4)
+    g_new = jax.jit(jax.grad(lambda a, b: loss(dynamics.solve, a, b), (0, 1)))(a, b)
+    g_ref = jax.jit(jax.grad(lambda a, b: loss(jnp.linalg.solve, a, b), (0, 1)))(a, b)
+    for x, y in zip(g_new, g_ref, strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+LARGE_BATCH = """
+import jax, jax.numpy as jnp
+from walkopt.model import params, sim
+from walkopt.opt.sharding import population_sharding
+s = sim.build(sim.SimConfig(time_limit=0.05))
+batch = jax.device_put(jnp.tile(jnp.asarray(params.defaults(), jnp.float32), (1024, 1)),
+                       population_sharding(1024))
+out = jax.jit(jax.vmap(lambda q: sim.rollout(s, params.Params.from_vector(q))))(batch)
+print(jax.device_count(), bool(jnp.isfinite(out.data.qpos).all()))
+"""
+
+
+def test_a_batch_of_512_walkers_per_host_device_steps() -> None:
+    """1024 walkers on 2 host devices in one call: with LAPACK's LU of 512 systems per device in
+    one call this never finished (its thread-pool fan-out waits on threads busy with the step)."""
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    done = subprocess.run(
+        [sys.executable, "-c", LARGE_BATCH],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["2", "True"]

@@ -31,7 +31,7 @@ from walkopt.opt.sharding import population_sharding
 
 TRACE_EXTRA_CYCLES = 3  # cycles simulated past the cost horizon in traces (steady-state averages)
 MIN_BUCKET = 16  # smallest batch the compaction makes (see BatchRunner.bucket)
-CPU_BATCH_PER_DEVICE = 256  # largest batch per host device run at once (see BatchRunner.run)
+CPU_BATCH_PER_DEVICE = 256  # largest batch per host device run at once, for speed (BatchRunner.run)
 START = {"literature": params.literature, "default": params.defaults}  # named ga.start sets
 ENERGY = "energy/"  # prefix of the ledger's metrics
 TRACE_EVERY = 4  # trace sample every this many steps (2 ms at the default time step)
@@ -157,10 +157,7 @@ class BatchRunner:
         before each chunk with the number of walkers still going (and once with 0 if all stop).
 
         On CPU a population larger than `CPU_BATCH_PER_DEVICE` per device runs as consecutive
-        batches of that size. The step's linear solve is LAPACK's batched LU, which splits a large
-        batch (512 walkers per device) over the intra-op thread pool and waits for it; with one host
-        device per core every pool thread is already running a device's step, so that wait never
-        ends (docs/performance.md).
+        batches of that size, which step faster than one large batch (docs/performance.md).
         """
         p = np.asarray(p, np.float32)
         size = p.shape[0]
