@@ -113,6 +113,23 @@ def test_profile_attribution_by_hand():
     assert two["stage_us"] == pytest.approx({"actuate": 1.5, "integrate": 3.0, "other": 0.5})
 
 
+def test_a_population_above_the_batch_limit_is_also_timed_in_one_call(monkeypatch):
+    spec = importlib.util.spec_from_file_location("rollouts_benchmark", SCRIPT)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    import jax
+
+    from walkopt.model import params, sim
+    from walkopt.opt import walking
+
+    monkeypatch.setattr(walking, "CPU_BATCH_PER_DEVICE", 1)
+    s = sim.build(sim.SimConfig(time_limit=0.01))
+    row = bench.bench_population(s, params.defaults(), 2 * jax.device_count(), 1)
+    assert row["batches"] == 2
+    assert row["steps_per_s"] == pytest.approx(row["population"] * 20 / row["run_s"])
+    assert row["one_call_steps_per_s"] > 0 and row["one_call_compile_s"] > 0
+
+
 @pytest.mark.slow
 def test_tiny_full_run(tmp_path):
     smoke = Path(__file__).resolve().parents[1] / "configs" / "smoke.yaml"

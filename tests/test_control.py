@@ -147,8 +147,11 @@ def test_hip_pd_picks_the_muscle_by_sign():
 
 def test_ankle_pd_only_in_swing():
     cc = control.ControlConstants()
-    tau = control.ankle_pd(jnp.array([1, 2, 3]), jnp.zeros(3), jnp.array([0.0, 0.0, 1.0]), 0.1, cc)
+    tau, damping = control.ankle_pd(
+        jnp.array([1, 2, 3]), jnp.zeros(3), jnp.array([0.0, 0.0, 1.0]), 0.1, cc
+    )
     np.testing.assert_allclose(tau, [0.0, 0.0, cc.kp_ankle * 0.1 - cc.kd_ankle], rtol=1e-6)
+    np.testing.assert_array_equal(damping, [0.0, 0.0, cc.kd_ankle])
 
 
 def test_delay_returns_the_value_from_n_steps_ago():

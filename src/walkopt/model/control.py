@@ -269,13 +269,18 @@ def ankle_pd(
     ref: jnp.ndarray,
     cc: ControlConstants,
     weight: jnp.ndarray | None = None,
-) -> jnp.ndarray:
-    """Low-gain swing ankle PD (paper II.B.1), active in ankle state 3 only (N*m, dorsiflexion +).
+) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Low-gain swing ankle PD (paper II.B.1), active in ankle state 3 only: its torque (N*m,
+    dorsiflexion +) and its damping kd (N*m*s/rad, which the step integrates implicitly).
 
     `weight`: the `Switching.weight` carrier of ankle state 3 (`model.timing`), if any."""
+    on = ankle_state == 3
     pd = cc.kp_ankle * (ref - q) - cc.kd_ankle * qd
-    tau = jnp.where(ankle_state == 3, pd, 0.0)
-    return tau if weight is None else with_tangent(tau, weight * pd)
+    tau, damping = jnp.where(on, pd, 0.0), jnp.where(on, cc.kd_ankle, 0.0)
+    if weight is not None:
+        tau = with_tangent(tau, weight * pd)
+        damping = with_tangent(damping, weight * cc.kd_ankle)
+    return tau, damping
 
 
 @struct.dataclass

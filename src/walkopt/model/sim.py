@@ -201,7 +201,7 @@ def actuate(sim: Simulator, x: Step) -> Step:
         fib = muscle.fibre_step(s.l_ce, k.q, s.clutch, p, act, dt, sim.cfg.fibre_iterations)
     l_ce, v_eff = fib.l_ce, fib.v_ce
     f_se, f_fibre, f_cl = muscle.tendon_forces(l_ce, k.q, s.clutch, p)
-    pd = control.ankle_pd(fsm[:, 0], k.q[:, 2], k.qd[:, 2], p.theta_ref_a, cc, w_pd)
+    pd, pd_damping = control.ankle_pd(fsm[:, 0], k.q[:, 2], k.qd[:, 2], p.theta_ref_a, cc, w_pd)
     lim, lim_d = contact.limit_torques(k.q, k.qd, sim.lim)
     torque = (
         muscle.mtu_torques(f_se, k.q)
@@ -209,9 +209,6 @@ def actuate(sim: Simulator, x: Step) -> Step:
         + lim
         + jnp.zeros((2, 3)).at[:, 2].set(pd)
     )
-    pd_damping = jnp.where(fsm[:, 0] == 3, cc.kd_ankle, 0.0)
-    if w_pd is not None:
-        pd_damping = tangent.with_tangent(pd_damping, w_pd * cc.kd_ankle)
     a = Actuation(
         torque=torque,
         unit_force=_in_units_order(f_fibre, f_cl),
