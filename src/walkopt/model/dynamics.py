@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import jax.scipy.linalg
 
 from walkopt.model.body import mjx
 
@@ -79,19 +80,10 @@ def solve(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
 
     One LU of the (stopped) matrix, differentiated through `lax.custom_linear_solve`.
     """
-    lu, _, perm = _lu(jax.lax.stop_gradient(a))
-    inverse = jnp.argsort(perm)
-    tri = jax.lax.linalg.triangular_solve
-
-    def forward(_: object, x: jnp.ndarray) -> jnp.ndarray:
-        x = tri(lu, x[perm, None], left_side=True, lower=True, unit_diagonal=True)
-        return tri(lu, x, left_side=True, lower=False)[:, 0]
-
-    def transposed(_: object, x: jnp.ndarray) -> jnp.ndarray:
-        x = tri(lu, x[:, None], left_side=True, lower=False, transpose_a=True)
-        x = tri(lu, x, left_side=True, lower=True, unit_diagonal=True, transpose_a=True)
-        return x[inverse, 0]
-
+    factors = _lu(jax.lax.stop_gradient(a))[:2]
     return jax.lax.custom_linear_solve(
-        lambda x: a @ x, b, solve=forward, transpose_solve=transposed
+        lambda x: a @ x,
+        b,
+        solve=lambda _, x: jax.scipy.linalg.lu_solve(factors, x),
+        transpose_solve=lambda _, x: jax.scipy.linalg.lu_solve(factors, x, trans=1),
     )
