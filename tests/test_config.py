@@ -215,6 +215,8 @@ BAD = [
     ("stages:\n  - name: Fast\n", "stages.0.name: String should match pattern"),
     ("stages:\n  - name: a\n  - name: a\n", "stages.1.name: 'a' is used twice"),
     ("stages:\n  - name: refine\n", "stages.0.name: 'refine' is reserved"),
+    ("stages:\n  - name: speed_r1\n", "stages.0.name: 'speed_r1' is reserved: restarts name"),
+    ("pick:\n  restarts: -1\n", "pick.restarts: must be >= 0"),
     ("stages:\n  - name: a\n    colour: red\n", "stages.0.colour: unknown key"),
     ("stages:\n  - name: a\n    ga: [1]\n", "stages.0.ga: expected a mapping, got [1]"),
     ("stages:\n  - name: a\n    ga:\n      popsize: 8\n", "stages.0.ga.popsize: unknown key"),

@@ -183,6 +183,10 @@ class Pick(_Section):
     """Re-run each walker at dt / 2 (`walkopt.opt.convergence`); a walker whose gait changes by
     more than `half_timestep_tolerance` is passed over while another candidate may still pass."""
     half_timestep_tolerance: Number = Field(0.02, gt=0.0, le=1.0)
+    restarts: int = Field(0, ge=0, le=8)
+    """When no candidate passes, run all the stages again from the start point with fresh random
+    keys (stage names get `_r1`, `_r2`, ...), each run followed by its own pick, up to this many
+    times; the first walker that passes is the result."""
 
 
 class Output(_Section):
@@ -201,6 +205,7 @@ class Devices(_Section):
 
 STAGE_SECTIONS = ("simulation", "cost", "ga")  # what a stage of a staged search may change
 RESERVED_STAGE_NAMES = ("refine", "done")  # the refinement's and the checkpoint's own names
+RESTART_SUFFIX = re.compile(r"_r[0-9]+$")  # the stages of restart N are named <stage>_rN
 _STAGE = "stage"  # validation context of one stage's merged settings
 
 
@@ -248,6 +253,11 @@ class Config(_Section):
             )
         names = [s.name for s in self.stages]
         for i, name in enumerate(names):
+            if RESTART_SUFFIX.search(name):
+                raise ValueError(
+                    f"stages.{i}.name: {name!r} is reserved: restarts name their stages "
+                    "<stage>_r1, <stage>_r2, ..."
+                )
             if name in RESERVED_STAGE_NAMES or name in names[:i]:
                 why = "is reserved" if name in RESERVED_STAGE_NAMES else "is used twice"
                 raise ValueError(f"stages.{i}.name: {name!r} {why}")

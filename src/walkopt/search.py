@@ -166,6 +166,7 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
             f"best cost {s['best_cost']:.6g} from {s['best_from']} (GA {s['ga_best_cost']:.6g}, "
             f"refined {refined}), walks alone: {yes[s['walked']]}, same gait at half the time "
             f"step: {yes[s.get('converged')]}, {s['evaluations']} evaluations in {s['wall_s']:.1f} s"
+            + (f" (restarts: {s['restarts']})" if s["restarts"] else "")
         )
     return 0
 

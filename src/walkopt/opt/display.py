@@ -38,13 +38,14 @@ def add_stage(p: Progress, description: str, done: int, total: int) -> TaskID:
     return p.add_task(description, total=total, completed=done, best="-", walking="-", rate="-")
 
 
-def show_row(p: Progress, task: TaskID, done: int, row: dict[str, Any]) -> None:
-    """Show a history row on its stage's bar."""
+def show_row(p: Progress, task: TaskID, done: int, row: dict[str, Any], population: bool) -> None:
+    """Show a history row on its stage's bar: the fraction walking of a population, or whether
+    the one point walks."""
     walking = row["frac_walked"]
     p.update(
         task,
         completed=done,
         best=f"{row['best_cost']:.5g}",
-        walking=f"{walking:.0%}" if row["stage"] == "ga" else ("yes" if walking else "no"),
+        walking=f"{walking:.0%}" if population else ("yes" if walking else "no"),
         rate=f"{row['rollouts_per_s']:.3g}",
     )

@@ -1,12 +1,15 @@
-"""The search loop: the config's stages in order, each from the last one's result, then the pick.
+"""The search loop: the config's stages in order, each from the last one's result, then the pick;
+when the pick finds no walker that passes, the stages again from the start (`pick.restarts`).
 
 Each stage scores candidates with the objective of its own settings (`objective_for(stage.cfg)`,
-built once per distinct setting); the final pick and the results use the last stage's.
+built once per distinct setting); the picks and the results use the last stage's. A run of the
+stages (the first, or a restart) ends with its own pick; the first pick that passes ends the search,
+and if none does, the cheapest walker of all picks is the result.
 
 After every unit of work (a generation, an iteration) the checkpoint is saved before history.csv,
-so nothing shown as done is lost; `stop()` returning True ends the loop at the next such point and
-leaves a checkpoint that `--resume` continues in whatever stage it was written. Only process 0
-writes files.
+so nothing shown as done is lost; `stop()` returning True ends the loop at the next such point (or
+between two candidates of a pick) and leaves a checkpoint that `--resume` continues in whatever
+stage it was written. Only process 0 writes files.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from walkopt.model import params
 from walkopt.opt import checkpoint, display, pick, runs
 from walkopt.opt.objective import Objective
 from walkopt.opt.runs import RunError
-from walkopt.opt.stages import GAStage, Stage, stages
+from walkopt.opt.stages import GAStage, RefineStage, Stage, stages
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,13 +58,16 @@ class _Books:
     def wall(self) -> float:
         return self.wall_before + time.perf_counter() - self.started
 
-    def save(self, stage: str, plan: tuple[Stage, ...], states: list[Any]) -> None:
-        """Checkpoint (every stage's state so far) first, then history.csv."""
+    def save(
+        self, stage: str, plan: tuple[Stage, ...], states: list[Any], picks: list[pick.Pick]
+    ) -> None:
+        """Checkpoint (every stage's state and every pick so far) first, then history.csv."""
         if not self.writer:
             return
         doc = {
             "stage": stage,
             "states": [s.to_numpy(x) for s, x in zip(plan, states)],
+            "picks": [pick.to_doc(p) for p in picks],
             "history": self.history,
             "wall_s": self.wall(),
             "evaluations": self.evaluations,
@@ -102,6 +108,7 @@ def search(
     objectives = _objectives(plan, objective_for)
     dim = objectives[0].dim
     names = [s.name for s in plan]
+    k = cfg.pick.candidates
     doc = None
     if resume:
         doc = checkpoint.load_checkpoint(run_dir / "checkpoint.pkl", cfg.fingerprint())
@@ -123,6 +130,7 @@ def search(
         )
         saved = doc["states"] if doc else []
         states = [plan[i].from_numpy(saved[i], dim) for i in range(len(saved))]
+        picks = [pick.from_doc(p) for p in doc.get("picks", [])] if doc else []
     except (KeyError, TypeError, ValueError, IndexError, AttributeError):
         raise RunError(f"checkpoint {run_dir / 'checkpoint.pkl'} is corrupt") from None
     if doc and writer:
@@ -135,33 +143,86 @@ def search(
     with display.progress(quiet or not writer) as bar:
         for i, stage in enumerate(plan):
             if i >= len(states):
-                start = plan[i - 1].result(states[i - 1], cfg.pick.candidates) if i else []
+                same_run = i and plan[i - 1].attempt == stage.attempt
+                start = plan[i - 1].result(states[i - 1], k) if same_run else []
                 states.append(stage.init(objectives[i], start))
                 books.evaluations += stage.init_evaluations
-                books.save(stage.name, plan, states)
+                books.save(stage.name, plan, states, picks)
             task = display.add_stage(bar, stage.description, *stage.progress(states[i]))
-            if i < at:
-                continue
-            tick = time.perf_counter()
-            while not stage.done(states[i]):
-                if stop():
+            if i >= at:
+                tick = time.perf_counter()
+                while not stage.done(states[i]):
+                    if stop():
+                        complete = False
+                        break
+                    states[i], row = stage.step(objectives[i], states[i])
+                    now = time.perf_counter()
+                    row["rollouts_per_s"] = row.pop("rollouts") / max(now - tick, 1e-9)
+                    row["wall_s"] = books.wall()
+                    tick = now
+                    books.evaluations += row.pop("evaluations")
+                    books.history.append(row)
+                    books.save(stage.name, plan, states, picks)
+                    display.show_row(
+                        bar, task, stage.progress(states[i])[0], row, isinstance(stage, GAStage)
+                    )
+                if not complete:
+                    break
+            if i + 1 < len(plan) and plan[i + 1].attempt == stage.attempt:
+                continue  # the pick comes after the last stage of a run
+            if len(picks) <= stage.attempt:
+                _finish(cfg, objectives[i], plan, states, books, False, picks)  # the result so far
+                chosen = _pick(cfg, objectives[i], plan, states, stage.attempt, stop)
+                if chosen is None:
                     complete = False
                     break
-                states[i], row = stage.step(objectives[i], states[i])
-                now = time.perf_counter()
-                row["rollouts_per_s"] = row.pop("rollouts") / max(now - tick, 1e-9)
-                row["wall_s"] = books.wall()
-                tick = now
-                books.evaluations += row.pop("evaluations")
-                books.history.append(row)
-                books.save(stage.name, plan, states)
-                display.show_row(bar, task, stage.progress(states[i])[0], row)
-            if not complete:
+                picks.append(chosen)
+                books.save(stage.name, plan, states, picks)
+            if picks[stage.attempt].passed:
                 break
+            if writer and stage.attempt < cfg.pick.restarts:
+                print(
+                    f"no walker of {stage.name}'s pick passed; restart {stage.attempt + 1} of "
+                    f"{cfg.pick.restarts}",
+                    file=sys.stderr,
+                )
     if complete:
-        books.save("done", plan, states)
-    summary = _finish(cfg, objectives[-1], plan, states, books, complete)
+        books.save("done", plan, states, picks)
+    summary = _finish(cfg, objectives[-1], plan, states, books, complete, picks)
     return Outcome(complete, run_dir, summary)
+
+
+def _results(
+    plan: tuple[Stage, ...], states: list[Any], k: int, attempt: int
+) -> list[pick.Candidate]:
+    """The results of one run of the stages, all scored on one objective: those of its last GA
+    stage that has a state and of the stages after it (the refinement)."""
+    ran = [(s, x) for s, x in zip(plan, states) if s.attempt == attempt]
+    last = max(j for j, (s, _) in enumerate(ran) if isinstance(s, GAStage))
+    return [c for s, x in ran[last:] for c in s.result(x, k)]
+
+
+def _pick(
+    cfg: Config,
+    objective: Objective,
+    plan: tuple[Stage, ...],
+    states: list[Any],
+    attempt: int,
+    stop: Callable[[], bool],
+) -> pick.Pick | None:
+    """The pick of one run of the stages (None if stopped)."""
+    check = objective.check if cfg.pick.half_timestep else None
+    finalists = _results(plan, states, cfg.pick.candidates, attempt)
+    return pick.pick(objective.evaluate, finalists, cfg.pick.candidates, check, stop)
+
+
+def _chosen(picks: list[pick.Pick]) -> pick.Pick:
+    """The search's result among the picks: the first that passed, else the cheapest walker alone,
+    else the first."""
+    walkers = [p for p in picks if p.walked]
+    return next(
+        (p for p in picks if p.passed), min(walkers, key=lambda p: p.cost, default=picks[0])
+    )
 
 
 def _finish(
@@ -171,30 +232,25 @@ def _finish(
     states: list[Any],
     books: _Books,
     complete: bool,
+    picks: list[pick.Pick],
 ) -> dict[str, Any]:
-    """The summary and best_params.json; when complete, the final pick, its trace and metrics.
-
-    The finalists are the last GA stage's and the refinement's results: scored on the objective
-    that the pick and the results use (an earlier stage's costs are of another objective).
-    """
-    ga_stages = [i for i, s in enumerate(plan) if isinstance(s, GAStage)]
-    finalists = [
-        c
-        for s, x in zip(plan[ga_stages[-1] :], states[ga_stages[-1] :])
-        for c in s.result(x, cfg.pick.candidates)
-    ]
-    by_stage = {s.name: s.summary(x) for s, x in zip(plan, states)}
-    last = by_stage[plan[ga_stages[-1]].name]
-    best = min(finalists, key=lambda c: c.search_cost)
+    """The summary and best_params.json of the result so far (a pick's, or before the first pick
+    the best point of the latest stages); when complete, also the result's trace and metrics."""
+    ran = list(zip(plan, states))
+    by_stage = {s.name: s.summary(x) for s, x in ran}
+    ga_ran = [s for s, _ in ran if isinstance(s, GAStage)]
+    last = by_stage[ga_ran[-1].name]
+    refined = [by_stage[s.name] for s, _ in ran if isinstance(s, RefineStage)]
     summary: dict[str, Any] = {
         "problem": objective.name,
         "algorithm": last["algorithm"],
         "refine_method": cfg.refine.method,
         "complete": complete,
-        "generations": sum(by_stage[plan[i].name]["generations"] for i in ga_stages),
+        "generations": sum(by_stage[s.name]["generations"] for s in ga_ran),
         "evaluations": books.evaluations,
         "ga_best_cost": last["best_cost"],
-        "refined_cost": by_stage.get("refine", {}).get("best_cost"),
+        "refined_cost": refined[-1]["best_cost"] if refined else None,
+        "restarts": ga_ran[-1].attempt,
         "walked": None,
         "devices": jax.device_count(),
         "processes": jax.process_count(),
@@ -213,20 +269,22 @@ def _finish(
         if objective.dim == params.DIM:
             params.save_json(run_dir / "best_params.json", np.asarray(params.to_physical(c.x)))
 
-    # cheapest and most valuable first: a failure in pick/trace/describe keeps the parameters
-    take(best)
+    if not picks:
+        latest = _results(plan, states, cfg.pick.candidates, ga_ran[-1].attempt)
+        take(min(latest, key=lambda c: c.search_cost))
+        files.write_json(run_dir / "summary.json", summary)
+        return summary
+    chosen = _chosen(picks)
+    take(
+        chosen.candidate,
+        walked=chosen.walked,
+        converged=None if chosen.check is None else chosen.check["converged"],
+        half_timestep=chosen.check,
+        picked_from=[t for p in picks for t in p.tried],
+    )
+    # cheapest and most valuable first: a failure in trace/describe keeps the parameters
     files.write_json(run_dir / "summary.json", summary)
     if complete:
-        check = objective.check if cfg.pick.half_timestep else None
-        chosen = pick.pick(objective.evaluate, finalists, cfg.pick.candidates, check)
-        converged = None if chosen.check is None else chosen.check["converged"]
-        take(
-            chosen.candidate,
-            walked=chosen.walked,
-            converged=converged,
-            half_timestep=chosen.check,
-            picked_from=list(chosen.tried),
-        )
         if objective.trace is not None:
             files.write_npz(run_dir / "trace.npz", objective.trace(chosen.candidate.x))
         if objective.describe is not None:

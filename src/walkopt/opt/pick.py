@@ -7,7 +7,8 @@ walkers"). A results folder must report what `walkopt.evaluate` reproduces, so t
 candidates (the GA's and the refinement's) are re-run one at a time, in order of their search cost,
 and the first that completes its gait cycles alone (and passes the check) is the result. If a
 walker fails the check and no later candidate passes it, the first walker is the result; if none
-walks, the cheapest is.
+walks, the cheapest is. The pick can be stopped between candidates; a stopped pick has no result
+and is run again whole.
 """
 
 from __future__ import annotations
@@ -39,15 +40,42 @@ class Pick:
     tried: tuple[dict, ...]
     check: dict | None = None  # the chosen walker's check (None: no check, or it did not walk)
 
+    @property
+    def passed(self) -> bool:
+        """It walks alone and passes the check (if there was one)."""
+        return self.walked and (self.check is None or bool(self.check["converged"]))
+
+
+def to_doc(p: Pick) -> dict:
+    """A pick as builtins and numpy arrays, for a checkpoint."""
+    c = p.candidate
+    return {
+        "label": c.label,
+        "x": np.asarray(c.x, np.float32),
+        "search_cost": c.search_cost,
+        "cost": p.cost,
+        "walked": p.walked,
+        "tried": [dict(t) for t in p.tried],
+        "check": p.check,
+    }
+
+
+def from_doc(doc: dict) -> Pick:
+    """Inverse of `to_doc`."""
+    c = Candidate(str(doc["label"]), np.asarray(doc["x"], np.float32), float(doc["search_cost"]))
+    tried = tuple(dict(t) for t in doc["tried"])
+    return Pick(c, float(doc["cost"]), bool(doc["walked"]), tried, doc["check"])
+
 
 def pick(
     evaluate: Callable[[jax.Array], dict[str, jax.Array]],
     candidates: Sequence[Candidate],
     limit: int,
     check: Callable[[np.ndarray], dict] | None = None,
-) -> Pick:
+    stop: Callable[[], bool] = lambda: False,
+) -> Pick | None:
     """Re-run up to `limit` distinct candidates alone, cheapest search cost first, until one walks
-    and passes `check` (its result's "converged")."""
+    and passes `check` (its result's "converged"); None if `stop()` turns True before the end."""
     seen: set[bytes] = set()
     order = []
     for c in sorted(candidates, key=lambda c: c.search_cost):
@@ -58,6 +86,8 @@ def pick(
     tried: list[dict] = []
     first_walker: Pick | None = None
     for c in order[: max(limit, 1)]:
+        if stop():
+            return None
         m = evaluate(jnp.asarray(c.x, jnp.float32)[None])
         cost, walked = float(np.asarray(m["cost"])[0]), bool(np.asarray(m["walked"])[0])
         tried.append(

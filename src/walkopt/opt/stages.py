@@ -25,6 +25,7 @@ class Stage(Protocol):
 
     cfg: Config  # its settings (a GA stage's: the top level with its section overrides merged in)
     name: str  # history rows and progress
+    attempt: int  # 0: the first run of the stages; N: restart N (`pick.restarts`)
     description: str  # progress display
     init_evaluations: int  # evaluations `init` spends
 
@@ -45,7 +46,8 @@ class GAStage:
 
     cfg: Config
     name: str = "ga"
-    index: int = 0  # place among the GA stages; later stages fold it into the seed
+    index: int = 0  # place among the GA stages of all runs; later stages fold it into the seed
+    attempt: int = 0
 
     @property
     def description(self) -> str:
@@ -56,7 +58,8 @@ class GAStage:
         return self.cfg.ga.population
 
     def init(self, objective: Objective, start: list[Candidate]) -> ga.GAState:
-        """Evaluate the initial population around the best start point (or objective.x0)."""
+        """Evaluate the initial population around the best start point (or objective.x0, when
+        `start` is empty)."""
         key = jax.random.PRNGKey(self.cfg.ga.seed)
         if self.index:
             key = jax.random.fold_in(key, self.index)
@@ -125,6 +128,7 @@ class RefineStage:
 
     cfg: Config
     name: str = "refine"
+    attempt: int = 0
 
     @property
     def description(self) -> str:
@@ -213,7 +217,16 @@ class RefineStage:
 
 
 def stages(cfg: Config) -> tuple[Stage, ...]:
-    """The stages a config runs, in order: its GA stages, then the refinement with the last one's
-    settings."""
-    plan = [GAStage(c, name, i) for i, (name, c) in enumerate(cfg.stage_configs())]
-    return (*plan, RefineStage(plan[-1].cfg))
+    """The stages a config may run, in order: its GA stages, then the refinement with the last
+    one's settings; then all of them again for each of `pick.restarts` restarts (restart N's
+    stages named <stage>_rN, its GA keys folded with their own indices)."""
+    configs = cfg.stage_configs()
+    plan: list[Stage] = []
+    for attempt in range(cfg.pick.restarts + 1):
+        suffix = f"_r{attempt}" if attempt else ""
+        run = [
+            GAStage(c, name + suffix, attempt * len(configs) + i, attempt)
+            for i, (name, c) in enumerate(configs)
+        ]
+        plan += [*run, RefineStage(run[-1].cfg, "refine" + suffix, attempt)]
+    return tuple(plan)
