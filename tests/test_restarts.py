@@ -135,3 +135,12 @@ def test_a_pick_that_passes_runs_no_restart(tmp_path, restarts):
     s = driver.search(cfg, objective_for([], fails=0), False, True, never).summary
     assert s["restarts"] == 0 and s["best_from"] == "ga-1" and s["converged"]
     assert [x["stage"] for x in s["stages"]] == ["ga", "refine"]
+
+
+def test_a_staged_run_stopped_in_its_first_stage_keeps_that_stages_best(tmp_path):
+    cfg = config(tmp_path / "run", stages=[{"name": "wide"}, {"name": "narrow"}])
+    calls = iter(range(1000))
+    out = driver.search(cfg, objective_for([]), False, True, lambda: next(calls) >= 2)
+    assert not out.complete and out.summary["best_from"].startswith("wide-")
+    assert [x["stage"] for x in out.summary["stages"]] == ["wide"]
+    assert out.summary["best_cost"] == out.summary["stages"][0]["best_cost"]

@@ -178,14 +178,14 @@ def search(
                     break
                 picks.append(chosen)
                 books.save(stage.name, plan, states, picks)
+                if writer and not chosen.passed and stage.attempt < cfg.pick.restarts:
+                    print(
+                        "the pick found no walker that passes; restart "
+                        f"{stage.attempt + 1} of {cfg.pick.restarts}",
+                        file=sys.stderr,
+                    )
             if picks[stage.attempt].passed:
                 break
-            if writer and stage.attempt < cfg.pick.restarts:
-                print(
-                    f"no walker of {stage.name}'s pick passed; restart {stage.attempt + 1} of "
-                    f"{cfg.pick.restarts}",
-                    file=sys.stderr,
-                )
     if complete:
         books.save("done", plan, states, picks)
     summary = _finish(cfg, objectives[-1], plan, states, books, complete, picks)
