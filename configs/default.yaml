@@ -26,6 +26,6 @@ refine:
   method: none                # docs/results.md: what the refinement gains per rollout
 pick:
   candidates: 16              # walkers tried at half the time step (seed 3 needed its 10th best)
-  restarts: 2                 # no walker passes: the stages again from the start, fresh keys
+  restarts: 2                 # no walker passes: the robust stage again at half the time step
 output:
   dir: ../runs/default        # relative to this file's folder, as every path in a config

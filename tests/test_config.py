@@ -43,7 +43,7 @@ def test_default_yaml_is_the_staged_search():
     assert first.simulation.start_speed_factors == (1.0,)
     assert len(last.simulation.start_speed_factors) == 3  # robust: the worst of three starts
     assert first.cost == last.cost and first.cost.speed_range_m_s == (1.1, 1.4)
-    assert cfg.pick.restarts == 2  # no walker passes: the stages again, up to twice
+    assert cfg.pick.restarts == 2  # no walker passes: the robust stage at dt / 2, then dt / 4
     assert cfg.output.dir == str(ROOT / "runs" / "default")  # ../runs/default from configs/
 
 

@@ -1,5 +1,6 @@
-"""Restarts (`pick.restarts`): when no walker of a pick passes, the stages run again from the start
-point with fresh keys, and the first pick that passes is the result; a stopped restart resumes."""
+"""Restarts (`pick.restarts`): when no walker of a pick passes, the last stage runs again at half
+the time step, from the same start with the same key, and the first pick that passes is the result;
+a stopped restart resumes."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 
 from walkopt.config import Config, parse_config
+from walkopt.model.vocab import DEFAULT_DT
 from walkopt.opt import checkpoint, driver, synthetic
 from walkopt.opt.stages import GAStage, RefineStage, stages
 
@@ -28,13 +30,15 @@ def config(out: Path, **changes) -> Config:
     return parse_config({**DOC, **changes, "output": {"dir": str(out)}})
 
 
-def objective_for(checked: list[np.ndarray], fails: int = 2):
+def objective_for(checked: list[np.ndarray], fails: int = 2, built: list[float] | None = None):
     """Sphere objectives whose every point walks and whose check fails its first `fails` calls: by
     default the first run's pick (two candidates) fails, the first restart's first candidate
-    passes."""
+    passes. `built` collects the time step of each objective built."""
 
     def build(cfg: Config):
         base = synthetic.sphere()
+        if built is not None:
+            built.append(cfg.simulation.timestep_s)
 
         def evaluate(x):
             m = base.evaluate(x)
@@ -58,40 +62,56 @@ def never() -> bool:
     return False
 
 
-def test_restart_stages_are_named_keyed_and_follow_the_first_run():
+def test_restarts_repeat_the_last_stage_at_halved_time_steps_from_its_start_with_its_key():
     cfg = config(Path("unused"), stages=[{"name": "wide"}, {"name": "narrow"}])
     plan = stages(cfg)
     assert [s.name for s in plan] == [
-        "wide", "narrow", "refine",
-        "wide_r1", "narrow_r1", "refine_r1",
-        "wide_r2", "narrow_r2", "refine_r2",
+        "wide", "narrow", "refine", "narrow_r1", "refine_r1", "narrow_r2", "refine_r2",
     ]  # fmt: skip
-    assert [s.attempt for s in plan] == [0, 0, 0, 1, 1, 1, 2, 2, 2]
-    assert [s.index for s in plan if isinstance(s, GAStage)] == [0, 1, 2, 3, 4, 5]
-    assert all(isinstance(plan[i], RefineStage) for i in (2, 5, 8))
+    assert [s.attempt for s in plan] == [0, 0, 0, 1, 1, 2, 2]
+    assert [s.index for s in plan if isinstance(s, GAStage)] == [0, 1, 1, 1]  # narrow's key
+    assert [s.start_from for s in plan] == [None, 0, 1, 0, 3, 0, 5]  # narrow_rN: from wide
+    dt = cfg.simulation.timestep_s
+    assert [s.cfg.simulation.timestep_s for s in plan] == [
+        dt,
+        dt,
+        dt,
+        dt / 2,
+        dt / 2,
+        dt / 4,
+        dt / 4,
+    ]
+    assert all(isinstance(plan[i], RefineStage) for i in (2, 4, 6))
+    assert [s.start_from for s in stages(config(Path("unused")))] == [None, 0, None, 2, None, 4]
     assert [s.name for s in stages(parse_config({**DOC, "pick": {"restarts": 0}}))] == [
         "ga",
         "refine",
     ]
 
 
-def test_a_failed_pick_restarts_from_the_start_point_and_the_restart_passes(tmp_path):
+def test_a_failed_pick_restarts_at_half_the_time_step_and_the_restart_passes(tmp_path):
     checked: list[np.ndarray] = []
-    out = driver.search(config(tmp_path / "run"), objective_for(checked), False, True, never)
+    built: list[float] = []
+    out = driver.search(
+        config(tmp_path / "run"), objective_for(checked, built=built), False, True, never
+    )
     s = out.summary
     assert out.complete and s["restarts"] == 1 and len(checked) == 3
     assert s["best_from"] == "ga_r1-1" and s["walked"] and s["converged"]
     assert [t["label"] for t in s["picked_from"]] == ["ga-1", "ga-2", "ga_r1-1"]
     assert [t.get("converged") for t in s["picked_from"]] == [False, False, True]
     assert [x["stage"] for x in s["stages"]] == ["ga", "refine", "ga_r1", "refine_r1"]
+    dt = DEFAULT_DT
+    assert built == [dt, dt / 2, dt / 4]  # one objective per time step, built before the search
+    assert [x.get("timestep_s") for x in s["stages"] if "timestep_s" in x] == [dt, dt / 2]
     history = rows(tmp_path / "run")
     assert [r["stage"] for r in history] == ["ga"] * 3 + ["ga_r1"] * 3
     first, restart = history[:3], history[3:]
-    # fresh keys: another search; from the start point, not from the first run's best
-    assert [r["best_cost"] for r in restart] != [r["best_cost"] for r in first]
-    assert float(restart[0]["best_cost"]) > float(first[-1]["best_cost"])
-    assert float(restart[0]["best_cost"]) > 0.5 * float(first[0]["best_cost"])
+    # the same start and key: on the sphere, which has no time step, the same search again
+    keep = ("iteration", "best_cost", "median_cost", "frac_walked", "cost")
+    assert [{k: r[k] for k in keep} for r in restart] == [{k: r[k] for k in keep} for r in first]
     np.testing.assert_array_equal(checked[2], np.asarray(s["best_x"], np.float32))
+    np.testing.assert_array_equal(checked[2], checked[0])  # ga_r1-1 is the point ga-1 was
 
 
 def test_when_no_restart_passes_the_cheapest_walker_of_all_picks_is_the_result(tmp_path):

@@ -183,10 +183,11 @@ class Pick(_Section):
     """Re-run each walker at dt / 2 (`walkopt.opt.convergence`); a walker whose gait changes by
     more than `half_timestep_tolerance` is passed over while another candidate may still pass."""
     half_timestep_tolerance: Number = Field(0.02, gt=0.0, le=1.0)
-    restarts: int = Field(0, ge=0, le=8)
-    """When no candidate passes, run all the stages again from the start point with fresh random
-    keys (stage names get `_r1`, `_r2`, ...), each run followed by its own pick, up to this many
-    times; the first walker that passes is the result."""
+    restarts: int = Field(0, ge=0, le=4)
+    """When no candidate passes, run the last GA stage again at half the time step (restart N at
+    dt / 2^N, named <stage>_rN), around the same start and with the same key, each followed by its
+    own pick (checked at half its time step), up to this many times; the first walker that passes
+    is the result."""
 
 
 class Output(_Section):

@@ -20,11 +20,11 @@ from walkopt.opt.objective import Objective
 TABLE1 = ("speed", "stride_time", "step_length", "mechanical_cost_of_transport")
 
 
-def half_timestep(cfg: Config) -> Config:
-    """`cfg` with its time step halved."""
-    dt = cfg.simulation.timestep_s
+def half_timestep(cfg: Config, halvings: int = 1) -> Config:
+    """`cfg` with its time step halved (`halvings` times)."""
+    dt = cfg.simulation.timestep_s / 2**halvings
     return cfg.model_copy(
-        update={"simulation": cfg.simulation.model_copy(update={"timestep_s": dt / 2})}
+        update={"simulation": cfg.simulation.model_copy(update={"timestep_s": dt})}
     )
 
 

@@ -1,8 +1,9 @@
 """The search loop: the config's stages in order, each from the last one's result, then the pick;
-when the pick finds no walker that passes, the stages again from the start (`pick.restarts`).
+when the pick finds no walker that passes, the last stage again at half the time step
+(`pick.restarts`).
 
 Each stage scores candidates with the objective of its own settings (`objective_for(stage.cfg)`,
-built once per distinct setting); the picks and the results use the last stage's. A run of the
+built once per distinct setting); a run's pick and result use its last stage's. A run of the
 stages (the first, or a restart) ends with its own pick; the first pick that passes ends the search,
 and if none does, the cheapest walker of all picks is the result.
 
@@ -143,8 +144,8 @@ def search(
     with display.progress(quiet or not writer) as bar:
         for i, stage in enumerate(plan):
             if i >= len(states):
-                same_run = i and plan[i - 1].attempt == stage.attempt
-                start = plan[i - 1].result(states[i - 1], k) if same_run else []
+                j = stage.start_from
+                start = [] if j is None else plan[j].result(states[j], k)
                 states.append(stage.init(objectives[i], start))
                 books.evaluations += stage.init_evaluations
                 books.save(stage.name, plan, states, picks)
@@ -179,17 +180,32 @@ def search(
                 picks.append(chosen)
                 books.save(stage.name, plan, states, picks)
                 if writer and not chosen.passed and stage.attempt < cfg.pick.restarts:
+                    again = next(s for s in plan if s.attempt == stage.attempt + 1)
                     print(
                         "the pick found no walker that passes; restart "
-                        f"{stage.attempt + 1} of {cfg.pick.restarts}",
+                        f"{stage.attempt + 1} of {cfg.pick.restarts}: {again.name} at a time "
+                        f"step of {again.cfg.simulation.timestep_s * 1e3:g} ms",
                         file=sys.stderr,
                     )
             if picks[stage.attempt].passed:
                 break
     if complete:
         books.save("done", plan, states, picks)
-    summary = _finish(cfg, objectives[-1], plan, states, books, complete, picks)
+    scored = _scored_with(plan, objectives, states, picks)
+    summary = _finish(cfg, scored, plan, states, books, complete, picks)
     return Outcome(complete, run_dir, summary)
+
+
+def _scored_with(
+    plan: tuple[Stage, ...], objectives: list[Objective], states: list[Any], picks: list[pick.Pick]
+) -> Objective:
+    """The objective the result was scored with: that of its pick's run of the stages (before the
+    first pick, the latest stage's)."""
+    if not picks:
+        return objectives[len(states) - 1]
+    chosen = _chosen(picks)
+    attempt = next(i for i, p in enumerate(picks) if p is chosen)
+    return objectives[max(i for i, s in enumerate(plan) if s.attempt == attempt)]
 
 
 def _results(

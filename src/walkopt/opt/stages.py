@@ -15,7 +15,7 @@ import jax
 import numpy as np
 
 from walkopt.config import Config
-from walkopt.opt import ga, refine
+from walkopt.opt import convergence, ga, refine
 from walkopt.opt.objective import Objective
 from walkopt.opt.pick import Candidate
 
@@ -26,6 +26,7 @@ class Stage(Protocol):
     cfg: Config  # its settings (a GA stage's: the top level with its section overrides merged in)
     name: str  # history rows and progress
     attempt: int  # 0: the first run of the stages; N: restart N (`pick.restarts`)
+    start_from: int | None  # the plan index whose result it starts around (None: the start point)
     description: str  # progress display
     init_evaluations: int  # evaluations `init` spends
 
@@ -46,8 +47,9 @@ class GAStage:
 
     cfg: Config
     name: str = "ga"
-    index: int = 0  # place among the GA stages of all runs; later stages fold it into the seed
+    index: int = 0  # place among the GA stages of a run; later stages fold it into the seed
     attempt: int = 0
+    start_from: int | None = None
 
     @property
     def description(self) -> str:
@@ -103,6 +105,7 @@ class GAStage:
             "algorithm": self.cfg.ga.algorithm,
             "generations": int(state.generation),
             "best_cost": float(state.best_cost),
+            "timestep_s": float(self.cfg.simulation.timestep_s),
         }
 
     def to_numpy(self, state: ga.GAState) -> list[np.ndarray]:
@@ -129,6 +132,7 @@ class RefineStage:
     cfg: Config
     name: str = "refine"
     attempt: int = 0
+    start_from: int | None = None
 
     @property
     def description(self) -> str:
@@ -217,16 +221,19 @@ class RefineStage:
 
 
 def stages(cfg: Config) -> tuple[Stage, ...]:
-    """The stages a config may run, in order: its GA stages, then the refinement with the last
-    one's settings; then all of them again for each of `pick.restarts` restarts (restart N's
-    stages named <stage>_rN, its GA keys folded with their own indices)."""
+    """The stages a config may run, in order: its GA stages, each around the previous one's
+    result, then the refinement with the last one's settings; then, for each of `pick.restarts`
+    restarts N, the last GA stage and the refinement again at the time step / 2^N (named
+    <stage>_rN, <refine>_rN), around the same start and with the same key as the first time."""
     configs = cfg.stage_configs()
-    plan: list[Stage] = []
-    for attempt in range(cfg.pick.restarts + 1):
-        suffix = f"_r{attempt}" if attempt else ""
-        run = [
-            GAStage(c, name + suffix, attempt * len(configs) + i, attempt)
-            for i, (name, c) in enumerate(configs)
-        ]
-        plan += [*run, RefineStage(run[-1].cfg, "refine" + suffix, attempt)]
+    n = len(configs)
+    plan: list[Stage] = [
+        GAStage(c, name, i, 0, i - 1 if i else None) for i, (name, c) in enumerate(configs)
+    ]
+    plan.append(RefineStage(configs[-1][1], "refine", 0, n - 1))
+    name, last = configs[-1]
+    for attempt in range(1, cfg.pick.restarts + 1):
+        c = convergence.half_timestep(last, attempt)
+        plan.append(GAStage(c, f"{name}_r{attempt}", n - 1, attempt, n - 2 if n > 1 else None))
+        plan.append(RefineStage(c, f"refine_r{attempt}", attempt, len(plan) - 1))
     return tuple(plan)
