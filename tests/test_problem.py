@@ -168,6 +168,42 @@ def test_worse_takes_each_candidates_higher_cost_run():
     np.testing.assert_array_equal(w["e"], [[1, 1], [0, 0], [0, 0]])
 
 
+def test_keep_latest_runs_once_per_new_array_and_keeps_only_the_latest():
+    calls = []
+    kept = problem.keep_latest(lambda a: calls.append(a.copy()) or float(a.sum()))
+    a, b = np.ones(3, np.float32), np.arange(3, dtype=np.float32)
+    assert [kept(a), kept(a.copy()), kept(b), kept(a)] == [3.0, 3.0, 3.0, 3.0]
+    assert len(calls) == 3  # a, b, then a again: only the latest result is kept
+    kept(a.reshape(1, 3))  # equal bytes, another shape: another call
+    kept(a.astype(np.float64)[:3])  # another dtype: another call
+    assert len(calls) == 5
+
+
+def test_the_pick_scores_checks_and_describes_a_walker_from_one_run(monkeypatch):
+    """The final pick evaluates a walker alone, then its check and the result describe it: one
+    batch of its starts serves all three."""
+    cfg = config.parse_config(
+        {"simulation": {"gait_cycles": 1, "time_limit_s": 1.5, "start_speed_factors": [0.95, 1]}}
+    )
+    runs = []
+    run = problem.BatchRunner.run
+    monkeypatch.setattr(
+        problem.BatchRunner, "run", lambda self, *a, **k: runs.append(1) or run(self, *a, **k)
+    )
+    obj = problem.walking_objective(cfg)
+    x = np.asarray(obj.x0, np.float32)
+    scored = {k: np.asarray(v)[0] for k, v in obj.evaluate(x[None]).items()}
+    described = obj.describe(x)
+    assert len(runs) == 1
+    for k in ("cost", "distance_m", "steps", "positive_work_J"):
+        assert described[k] == pytest.approx(float(scored[k]), rel=1e-6), k
+    obj.evaluate(np.stack([x, x]))  # a population is always run
+    obj.evaluate(np.stack([x, x]))
+    assert len(runs) == 3
+    obj.describe(np.clip(x + 0.01, 0, 1))  # another walker
+    assert len(runs) == 4
+
+
 @pytest.mark.slow
 def test_half_timestep_cost_is_the_worse_of_both_time_steps():
     """`cost.half_timestep`: each candidate's metrics are those of its worse run, at dt (worst of

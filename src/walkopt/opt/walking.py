@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
+from typing import TypeVar
 
 import jax
 import jax.numpy as jnp
@@ -35,6 +36,8 @@ CPU_BATCH_PER_DEVICE = 256  # largest batch per host device run at once, for spe
 START = {"literature": params.literature, "default": params.defaults}  # named ga.start sets
 ENERGY = "energy/"  # prefix of the ledger's metrics
 TRACE_EVERY = 4  # trace sample every this many steps (2 ms at the default time step)
+
+R = TypeVar("R")
 
 
 def max_batch(size: int) -> int:
@@ -216,6 +219,22 @@ def worst_case(
     return {key: v[worst] for key, v in m.items()}
 
 
+def keep_latest(fn: Callable[[np.ndarray], R]) -> Callable[[np.ndarray], R]:
+    """fn with its latest result kept: called again with an equal array, it returns that result
+    (not a copy) without running fn."""
+    latest: dict[tuple, R] = {}
+
+    def kept(a: np.ndarray) -> R:
+        key = (a.shape, a.dtype.str, a.tobytes())
+        if key not in latest:
+            result = fn(a)
+            latest.clear()
+            latest[key] = result
+        return latest[key]
+
+    return kept
+
+
 def worse(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Per candidate, the metrics of whichever of two runs has the higher cost (a on ties)."""
     take_b = b["cost"] > a["cost"]
@@ -265,9 +284,17 @@ def walking_objective(cfg: Config, runner: BatchRunner | None = None) -> Objecti
             halved_runner.append(batch_runner(convergence.half_timestep(cfg)))
         return halved_runner[0]
 
+    alone = keep_latest(lambda p: worst_case(runner, p, factors))
+
+    def from_worst_start(p: np.ndarray) -> dict[str, np.ndarray]:
+        """`worst_case` of p [P, 19]; a single walker's latest run is kept, since the final pick
+        scores a walker alone and then checks and describes that same walker."""
+        p = np.asarray(p, np.float32)
+        return alone(p) if p.shape[0] == 1 else worst_case(runner, p, factors)
+
     def evaluate(x: jax.Array) -> dict[str, jax.Array]:
         p = params.to_physical(np.clip(np.asarray(x, np.float32), 0.0, 1.0))
-        m = worst_case(runner, p, factors)
+        m = from_worst_start(p)
         if cfg.cost.half_timestep:
             m = worse(m, worst_case(half_runner(), p, np.ones(1, np.float32)))
         return {k: jnp.asarray(v) for k, v in m.items()}
@@ -293,27 +320,27 @@ def walking_objective(cfg: Config, runner: BatchRunner | None = None) -> Objecti
 
     every = TRACE_EVERY
     record = jax.jit(lambda p: sim.record(long, Params.from_vector(p), every=every))
-    last: dict[bytes, dict[str, np.ndarray]] = {}  # the latest trace: describe and trace share it
+
+    @keep_latest  # describe and trace share the latest trace
+    def recorded(x: np.ndarray) -> dict[str, np.ndarray]:
+        """The nominal-start rollout of x (in the box), run past the cost horizon, as trace arrays."""
+        st, out = record(jnp.asarray(params.to_physical(x), jnp.float32))
+        tr = trace.arrays(long.cfg, out, every)
+        m = st.metrics
+        end = float(np.where(m.done, m.finish_time, np.where(m.fallen, m.fall_time, np.inf)))
+        n = tr["t"].size
+        keep = n if not np.isfinite(end) else min(n, int(np.ceil(end / float(tr["dt_sample"]))))
+        tr = {k: v[:keep] if np.ndim(v) and len(v) == n else v for k, v in tr.items()}
+        tr["fell"] = np.asarray(m.fallen)
+        tr["gait_cycles"] = np.asarray(m.cycles)
+        return tr
 
     def record_trace(x: np.ndarray) -> dict[str, np.ndarray]:
         """The nominal-start rollout, run past the cost horizon, as trace arrays."""
-        x = np.clip(np.asarray(x, np.float32), 0.0, 1.0)
-        if x.tobytes() not in last:
-            st, out = record(jnp.asarray(params.to_physical(x), jnp.float32))
-            tr = trace.arrays(long.cfg, out, every)
-            m = st.metrics
-            end = float(np.where(m.done, m.finish_time, np.where(m.fallen, m.fall_time, np.inf)))
-            n = tr["t"].size
-            keep = n if not np.isfinite(end) else min(n, int(np.ceil(end / float(tr["dt_sample"]))))
-            tr = {k: v[:keep] if np.ndim(v) and len(v) == n else v for k, v in tr.items()}
-            tr["fell"] = np.asarray(m.fallen)
-            tr["gait_cycles"] = np.asarray(m.cycles)
-            last.clear()
-            last[x.tobytes()] = tr
-        return dict(last[x.tobytes()])
+        return dict(recorded(np.clip(np.asarray(x, np.float32), 0.0, 1.0)))
 
     def describe(x: np.ndarray) -> dict:
-        m = worst_case(runner, params.to_physical(np.clip(x, 0.0, 1.0))[None], factors)
+        m = from_worst_start(params.to_physical(np.clip(x, 0.0, 1.0))[None])
         first = {k: v[0] for k, v in m.items()}
         out = {k: io.jsonable(v) for k, v in first.items() if not k.startswith(ENERGY)}
         out["energy"] = energy_table(first)
