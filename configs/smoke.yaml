@@ -1,5 +1,6 @@
-# Quick end-to-end check of the walking pipeline (about a minute): two short GA stages (the second
-# around the first's best, with a speed band in its cost), two refinement steps, the final pick.
+# Quick end-to-end check of the walking pipeline (about 3 minutes the first time, mostly
+# compiling; a minute from the compilation cache): two short GA stages (the second around the
+# first's best, with a speed band in its cost), two refinement steps, the final pick.
 #   python -m walkopt.search configs/smoke.yaml
 problem: walking
 simulation:

@@ -113,6 +113,7 @@ def test_profile_attribution_by_hand():
     assert two["stage_us"] == pytest.approx({"actuate": 1.5, "integrate": 3.0, "other": 0.5})
 
 
+@pytest.mark.slow  # the splitting itself: test_problem.py, test_compaction_...
 def test_a_population_above_the_batch_limit_is_also_timed_in_one_call(monkeypatch):
     spec = importlib.util.spec_from_file_location("rollouts_benchmark", SCRIPT)
     bench = importlib.util.module_from_spec(spec)
