@@ -1,8 +1,9 @@
-"""The whole test session shares one jax persistent compilation cache in a fresh folder.
+"""Each test process (each pytest-xdist worker) has one jax persistent compilation cache in a
+fresh folder.
 
 Many tests build the same walking model afresh (each command-line call, each objective), and the
-same program would be compiled again each time; with the cache it is compiled once per session.
-The folder is new for every session and removed after it, so no test sees a program compiled by
+same program would be compiled again each time; with the cache it is compiled once per process.
+The folder is new for every process and removed after it, so no test sees a program compiled by
 another checkout, and the user's own cache (`walkopt.search.cache_dir`) is left alone.
 """
 

@@ -175,7 +175,7 @@ def test_keep_latest_runs_once_per_new_array_and_keeps_only_the_latest():
     assert [kept(a), kept(a.copy()), kept(b), kept(a)] == [3.0, 3.0, 3.0, 3.0]
     assert len(calls) == 3  # a, b, then a again: only the latest result is kept
     kept(a.reshape(1, 3))  # equal bytes, another shape: another call
-    kept(a.astype(np.float64)[:3])  # another dtype: another call
+    kept(a.astype(np.float64))  # another dtype: another call
     assert len(calls) == 5
 
 
