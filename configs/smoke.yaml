@@ -19,7 +19,7 @@ stages:
       init_std: 0.05
 refine:
   iterations: 2
-  samples: 4                  # 9 rollouts a step
+  samples: 3                  # 7 rollouts a step: with its padding, the GA's batch shape (8)
 pick:
   candidates: 1               # the walker is also re-run at half the time step
 output:

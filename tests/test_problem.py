@@ -20,6 +20,7 @@ def _spread(n: int, seed: int = 0) -> np.ndarray:
 def test_compaction_gives_the_same_metrics_as_the_full_batch(monkeypatch):
     s = sim.build(sim.SimConfig(time_limit=1.0))
     runner = problem.BatchRunner(s, chunk_steps=500, min_bucket=2)
+    scattered = problem._scatter._cache_size()  # shared by all runners of this process
     p = _spread(6)
     _, compact = runner.run(p, compact=True)
     _, full = runner.run(p, compact=False)
@@ -32,7 +33,8 @@ def test_compaction_gives_the_same_metrics_as_the_full_batch(monkeypatch):
     _, other = runner.run(_spread(6, seed=1))
     live_counts = {int((~m["fell"]).sum()) for m in (compact, other)} | {6}
     buckets = {runner.bucket(n, 6) for n in range(1, 7)}
-    assert len(live_counts) > 1 and runner._scatter._cache_size() <= len(buckets)
+    assert len(live_counts) > 1
+    assert problem._scatter._cache_size() - scattered <= len(buckets)
     # a population above the per-device batch limit runs as consecutive batches of the limit
     limit = jax.device_count()
     parts = [runner.run(p[i : i + limit])[1] for i in range(0, len(p), limit)]
@@ -177,6 +179,29 @@ def test_keep_latest_runs_once_per_new_array_and_keeps_only_the_latest():
     kept(a.reshape(1, 3))  # equal bytes, another shape: another call
     kept(a.astype(np.float64))  # another dtype: another call
     assert len(calls) == 5
+
+
+def test_runners_of_equal_simulation_settings_share_their_compiled_programs():
+    """Stages that differ in their cost only (a speed band) run one simulator's programs: a batch
+    shape traced and compiled for one stage is not traced again for the next."""
+    doc = {"simulation": {"gait_cycles": 1, "time_limit_s": 2.0}}
+    plain = problem.batch_runner(config.parse_config(doc))
+    banded = problem.batch_runner(
+        config.parse_config({**doc, "cost": {"speed_range_m_s": [2.0, 3.0], "speed_weight": 1.0}})
+    )
+    assert banded.s is plain.s and banded._advance is plain._advance
+    p = np.concatenate([params.defaults()[None], _spread(3, seed=2)]).astype(np.float32)
+    _, a = plain.run(p)
+    compiled = plain._init._cache_size(), plain._advance._cache_size()
+    _, b = banded.run(p)
+    assert (banded._init._cache_size(), banded._advance._cache_size()) == compiled
+    np.testing.assert_array_equal(a["distance_m"], b["distance_m"])
+    # the band is the runner's own: a walker (the default set) pays it, a faller does not
+    assert a["walked"][0] and b["cost"][0] > a["cost"][0] and not a["walked"].all()
+    np.testing.assert_array_equal(b["cost"][~a["walked"]], a["cost"][~a["walked"]])
+    # another time step is another simulator, with programs of its own
+    halved = problem.batch_runner(config.parse_config({"simulation": {"timestep_s": 0.00025}}))
+    assert halved.s is not plain.s and halved._advance is not plain._advance
 
 
 def test_the_pick_scores_checks_and_describes_a_walker_from_one_run(monkeypatch):

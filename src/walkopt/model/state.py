@@ -38,9 +38,13 @@ class SimConfig:
         return round(self.time_limit / self.dt)
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class Simulator:
-    """A built model: static config, MuJoCo models and derived constants."""
+    """A built model: static config, MuJoCo models and derived constants.
+
+    Compared and hashed by identity (its arrays are not hashable), so that compiled programs can be
+    kept per simulator (`opt.walking.programs`).
+    """
 
     cfg: SimConfig
     mj: mujoco.MjModel

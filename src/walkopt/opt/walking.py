@@ -9,6 +9,7 @@ stop costing compute. The batch is split over all JAX devices along the populati
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from typing import TypeVar
@@ -128,14 +129,11 @@ class BatchRunner:
     min_bucket: int = MIN_BUCKET
 
     def __post_init__(self) -> None:
-        s, n, bands = self.s, self.chunk_steps, self.bands
-        init = jax.vmap(lambda p, v: start.init(s, Params.from_vector(p), v))
-        advance = jax.vmap(lambda st, p: sim.run(s, st, Params.from_vector(p), n))
-        object.__setattr__(self, "_init", jax.jit(init))
-        object.__setattr__(self, "_advance", jax.jit(advance))
+        s, bands = self.s, self.bands
+        init, advance = programs(s, self.chunk_steps)
+        object.__setattr__(self, "_init", init)
+        object.__setattr__(self, "_advance", advance)
         object.__setattr__(self, "_metrics", jax.jit(lambda st: metrics(s, st, bands)))
-        object.__setattr__(self, "_gather", jax.jit(_gather))
-        object.__setattr__(self, "_scatter", jax.jit(_scatter))
 
     def bucket(self, n: int, full: int) -> int:
         """The batch size for n walkers still going out of a batch of `full`: the smallest power
@@ -192,15 +190,40 @@ class BatchRunner:
                 continue
             b = self.bucket(live.size, padded)
             idx = np.concatenate([live, np.repeat(live[:1], b - live.size)])
-            sub = self._advance(_shard_tree(self._gather(st, idx)), _shard(p_all[idx]))
-            st = self._scatter(st, sub, np.where(np.arange(b) < live.size, idx, padded))
+            sub = self._advance(_shard_tree(_gather(st, idx)), _shard(p_all[idx]))
+            st = _scatter(st, sub, np.where(np.arange(b) < live.size, idx, padded))
         out = {k: np.asarray(v)[:size] for k, v in self._metrics(st).items()}
         return st, out
 
 
+@functools.lru_cache(maxsize=8)
+def simulator(sc: SimConfig) -> Simulator:
+    """The simulator of `sc`, built once per process (see `programs`)."""
+    return sim.build(sc)
+
+
+@functools.lru_cache(maxsize=16)
+def programs(s: Simulator, chunk_steps: int) -> tuple[Callable, Callable]:
+    """The jitted batched start (params [P, 19], speed factors [P]) and chunk advance of `s`.
+
+    Kept per simulator, so that the runners of equal settings (the stages of a job, a pick's check
+    at dt / 2 and a restart at that step) trace and compile each batch shape once.
+    """
+    init = jax.vmap(lambda p, v: start.init(s, Params.from_vector(p), v))
+    advance = jax.vmap(lambda st, p: sim.run(s, st, Params.from_vector(p), chunk_steps))
+    return jax.jit(init), jax.jit(advance)
+
+
+@functools.lru_cache(maxsize=8)
+def recorder(s: Simulator, every: int) -> Callable:
+    """The jitted nominal-start rollout of `s` from params [19], sampled every `every` steps, kept
+    per simulator (see `programs`)."""
+    return jax.jit(lambda p: sim.record(s, Params.from_vector(p), every=every))
+
+
 def batch_runner(cfg: Config) -> BatchRunner:
     """The simulator of a config with its batch runner, in chunks of `simulation.chunk_s`."""
-    s = sim.build(sim_config(cfg))
+    s = simulator(sim_config(cfg))
     return BatchRunner(s, max(1, round(float(cfg.simulation.chunk_s) / s.cfg.dt)), bands(cfg))
 
 
@@ -243,11 +266,13 @@ def worse(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> dict[str, np.nd
     }
 
 
+@jax.jit
 def _gather(tree: State, idx: jax.Array) -> State:
     """The walkers idx of a batched state."""
     return jax.tree.map(lambda x: x[idx], tree)
 
 
+@jax.jit
 def _scatter(tree: State, sub: State, idx: jax.Array) -> State:
     """Write the walkers of `sub` back into `tree` at idx; out-of-range entries (padding) are dropped.
 
@@ -301,7 +326,7 @@ def walking_objective(cfg: Config, runner: BatchRunner | None = None) -> Objecti
 
     window = round(float(cfg.refine.window_s) / s.cfg.dt)
     s_grad = (
-        sim.build(dataclasses.replace(s.cfg, event_timing=True)) if cfg.refine.event_timing else s
+        simulator(dataclasses.replace(s.cfg, event_timing=True)) if cfg.refine.event_timing else s
     )
 
     @jax.jit
@@ -311,7 +336,7 @@ def walking_objective(cfg: Config, runner: BatchRunner | None = None) -> Objecti
         return cost_mod.cost(st.metrics, s.cfg.mass, cost_bands)
 
     # traces for analysis run a few cycles past the cost's horizon (steady-state averaging)
-    long = sim.build(
+    long = simulator(
         dataclasses.replace(
             s.cfg, gait_cycles=s.cfg.gait_cycles + TRACE_EXTRA_CYCLES,
             time_limit=s.cfg.time_limit * (1.0 + TRACE_EXTRA_CYCLES / s.cfg.gait_cycles),
@@ -319,7 +344,7 @@ def walking_objective(cfg: Config, runner: BatchRunner | None = None) -> Objecti
     )  # fmt: skip
 
     every = TRACE_EVERY
-    record = jax.jit(lambda p: sim.record(long, Params.from_vector(p), every=every))
+    record = recorder(long, every)
 
     @keep_latest  # describe and trace share the latest trace
     def recorded(x: np.ndarray) -> dict[str, np.ndarray]:
