@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from walkopt import config
-from walkopt.model import params
+from walkopt.model import params, trace
 from walkopt.opt import convergence, walking
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -36,3 +36,26 @@ def _assert_converged(cfg: config.Config, p: np.ndarray) -> None:
         assert b[key] == pytest.approx(a[key], rel=0.02), key
     assert check["converged"]
     assert abs(b["residual_J"]) <= abs(a["residual_J"]) + 0.5
+
+
+def test_the_check_traces_a_walker_only_if_it_completes_its_cycles(monkeypatch):
+    """A walker that does not complete its cycles cannot converge: its table has no Table I values
+    and no stance knee, and no trace is recorded for it (the trace is most of a check's time)."""
+    traced = []
+    arrays = trace.arrays
+    monkeypatch.setattr(trace, "arrays", lambda *a, **k: traced.append(1) or arrays(*a, **k))
+    x = np.asarray(params.to_normalized(params.defaults()), np.float32)
+    unfinished = walking.walking_objective(
+        config.parse_config({"simulation": {"gait_cycles": 2, "time_limit_s": 1.0}})
+    )
+    t = convergence.table(unfinished, x)
+    assert not t["walked"] and t["steps"] >= 1 and not traced
+    assert all(t[k] is None for k in convergence.TABLE1)
+    assert t["stance_knee"].startswith("not computed")
+    assert np.isfinite(t["residual_J"]) and t["ce_positive_J"] > 0.0
+    walker = walking.walking_objective(
+        config.parse_config({"simulation": {"gait_cycles": 1, "time_limit_s": 2.0}})
+    )
+    t = convergence.table(walker, x)
+    assert t["walked"] and len(traced) == 1  # describe and the stance knee share one trace
+    assert not str(t["stance_knee"]).startswith("not computed")

@@ -30,7 +30,7 @@ class Objective:
     x0: np.ndarray
     evaluate: Callable[[jax.Array], dict[str, jax.Array]]
     smooth_cost: Callable[[jax.Array], jax.Array]
-    describe: Callable[[np.ndarray], dict] | None = None
+    describe: Callable[..., dict] | None = None  # (x) -> its metrics; walking: (x, traced=True)
     trace: Callable[[np.ndarray], dict[str, np.ndarray]] | None = None
     check: Callable[[np.ndarray], dict] | None = None  # a walker's time-step convergence
 

@@ -364,12 +364,16 @@ def walking_objective(cfg: Config, runner: BatchRunner | None = None) -> Objecti
         """The nominal-start rollout, run past the cost horizon, as trace arrays."""
         return dict(recorded(np.clip(np.asarray(x, np.float32), 0.0, 1.0)))
 
-    def describe(x: np.ndarray) -> dict:
+    def describe(x: np.ndarray, traced: bool = True) -> dict:
+        """Metrics from the worst start and its energy ledger; `traced` adds what the nominal
+        start's trace gives (its fall, and speed, stride and step over the steady cycles)."""
         m = from_worst_start(params.to_physical(np.clip(x, 0.0, 1.0))[None])
         first = {k: v[0] for k, v in m.items()}
         out = {k: io.jsonable(v) for k, v in first.items() if not k.startswith(ENERGY)}
         out["energy"] = energy_table(first)
         out["mechanical_cost_of_transport"] = out["cost_of_transport"] if out["walked"] else None
+        if not traced:
+            return out
         tr = record_trace(x)
         out["trace_fell"], out["trace_gait_cycles"] = bool(tr["fell"]), int(tr["gait_cycles"])
         try:  # speed, stride time, step length over the steady cycles, if there are enough
