@@ -1,4 +1,4 @@
-# Quick end-to-end check of the walking pipeline (about 3 minutes the first time, mostly
+# Quick end-to-end check of the walking pipeline (2 to 3 minutes the first time, mostly
 # compiling; a minute from the compilation cache): two short GA stages (the second around the
 # first's best, with a speed band in its cost), two refinement steps, the final pick.
 #   python -m walkopt.search configs/smoke.yaml
