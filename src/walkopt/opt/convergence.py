@@ -51,12 +51,13 @@ def table(objective: Objective, x: np.ndarray) -> dict[str, Any]:
     out = {k: m.get(k) for k in ("walked", "steps", "gait_cycles", "cost", *TABLE1)}
     out["residual_J"] = m["energy"]["residual_J"]
     out["ce_positive_J"] = sum(m["energy"]["ce_positive_J"].values())
-    out["stance_knee"] = "not computed: it does not complete its cycles"
-    if walked:
-        try:
-            out["stance_knee"] = stance_knee(objective.trace(x))
-        except ValueError as e:
-            out["stance_knee"] = f"not available: {e}"
+    if not walked:
+        out["stance_knee"] = "not computed: it does not complete its cycles"
+        return out
+    try:
+        out["stance_knee"] = stance_knee(objective.trace(x))
+    except ValueError as e:
+        out["stance_knee"] = f"not available: {e}"
     return out
 
 
