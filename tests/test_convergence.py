@@ -59,3 +59,49 @@ def test_the_check_traces_a_walker_only_if_it_completes_its_cycles(monkeypatch):
     t = convergence.table(walker, x)
     assert t["walked"] and len(traced) == 1  # describe and the stance knee share one trace
     assert not str(t["stance_knee"]).startswith("not computed")
+
+
+def test_a_table_built_untraced_has_only_the_rollouts_values(monkeypatch):
+    """traced=False: a walker's table keeps walking, c_mt and the ledger but records no trace."""
+    traced = []
+    arrays = trace.arrays
+    monkeypatch.setattr(trace, "arrays", lambda *a, **k: traced.append(1) or arrays(*a, **k))
+    x = np.asarray(params.to_normalized(params.defaults()), np.float32)
+    walker = walking.walking_objective(
+        config.parse_config({"simulation": {"gait_cycles": 1, "time_limit_s": 2.0}})
+    )
+    t = convergence.table(walker, x, traced=False)
+    assert t["walked"] and not traced
+    assert t["mechanical_cost_of_transport"] > 0.0
+    assert all(t[k] is None for k in convergence.TABLE1[:-1])
+    assert t["stance_knee"] == "not computed: not traced"
+
+
+def test_the_check_traces_at_dt_only_a_walker_that_completes_its_cycles_at_half_of_it(
+    monkeypatch,
+):
+    """The check runs dt / 2 first; a walker that does not finish there fails without a trace at
+    dt (its verdict needs none), and one that finishes is traced at both."""
+    made = {}
+    build = walking.walking_objective
+
+    def tagged(cfg, runner=None):
+        obj = build(cfg, runner)
+        made[id(obj)] = cfg.simulation.timestep_s
+        return obj
+
+    monkeypatch.setattr(walking, "walking_objective", tagged)
+    cfg = config.parse_config({"simulation": {"gait_cycles": 1, "time_limit_s": 2.0}})
+    dt = cfg.simulation.timestep_s
+    for half_walks in (False, True):
+        calls = []
+
+        def table(obj, x, traced=True, half_walks=half_walks, calls=calls):
+            calls.append((made[id(obj)], traced))
+            walked = made[id(obj)] == dt or half_walks
+            return {"walked": walked, **{k: 1.0 if walked else None for k in convergence.TABLE1}}
+
+        monkeypatch.setattr(convergence, "table", table)
+        check = walking.walking_objective(cfg).check(np.zeros(params.DIM, np.float32))
+        assert calls == [(dt / 2, True), (dt, half_walks)]
+        assert check["converged"] is half_walks

@@ -37,22 +37,26 @@ def stance_knee(trace: dict) -> dict[str, float]:
     }
 
 
-def table(objective: Objective, x: np.ndarray) -> dict[str, Any]:
+def table(objective: Objective, x: np.ndarray, traced: bool = True) -> dict[str, Any]:
     """Walking, Table I, cost, ledger residual and stance knee of the walker x under `objective`
     (a walking objective: its `describe` takes `traced`).
 
-    A walker that does not complete its cycles cannot converge, so it is not traced: its Table I
-    values are None and its stance knee is not computed (the trace is most of a check's time).
+    A walker that does not complete its cycles cannot converge, so it is not traced, nor is any
+    walker if `traced` is False: its Table I values other than c_mt are None and its stance knee is
+    not computed (the trace is most of a check's time).
     """
     m = objective.describe(x, traced=False)
     walked = bool(m["walked"])
-    if walked:
+    if walked and traced:
         m = objective.describe(x)
     out = {k: m.get(k) for k in ("walked", "steps", "gait_cycles", "cost", *TABLE1)}
     out["residual_J"] = m["energy"]["residual_J"]
     out["ce_positive_J"] = sum(m["energy"]["ce_positive_J"].values())
     if not walked:
         out["stance_knee"] = "not computed: it does not complete its cycles"
+        return out
+    if not traced:
+        out["stance_knee"] = "not computed: not traced"
         return out
     try:
         out["stance_knee"] = stance_knee(objective.trace(x))

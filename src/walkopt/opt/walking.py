@@ -386,10 +386,14 @@ def walking_objective(cfg: Config, runner: BatchRunner | None = None) -> Objecti
     halved: list[Objective] = []  # the same problem at dt / 2, built when first needed
 
     def check(x: np.ndarray) -> dict:
-        """The walker at dt and dt / 2 (`convergence`): tables, changes, whether it converged."""
+        """The walker at dt and dt / 2 (`convergence`): tables, changes, whether it converged.
+
+        The walker is run at dt / 2 first: if it does not complete its cycles there it cannot
+        converge, and its table at dt is built without a trace."""
         if not halved:
             halved.append(walking_objective(convergence.half_timestep(cfg), half_runner()))
-        full, half = convergence.table(objective, x), convergence.table(halved[0], x)
+        half = convergence.table(halved[0], x)
+        full = convergence.table(objective, x, traced=bool(half["walked"]))
         tolerance = float(cfg.pick.half_timestep_tolerance)
         return io.jsonable({"dt": full, "dt/2": half, **convergence.compare(full, half, tolerance)})
 
