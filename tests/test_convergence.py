@@ -40,7 +40,8 @@ def _assert_converged(cfg: config.Config, p: np.ndarray) -> None:
 
 def test_the_check_traces_a_walker_only_if_it_completes_its_cycles(monkeypatch):
     """A walker that does not complete its cycles cannot converge: its table has no Table I values
-    and no stance knee, and no trace is recorded for it (the trace is most of a check's time)."""
+    and no stance knee, and no trace is recorded for it (the trace is most of a check's time); nor
+    for a walker whose table is asked for untraced."""
     traced = []
     arrays = trace.arrays
     monkeypatch.setattr(trace, "arrays", lambda *a, **k: traced.append(1) or arrays(*a, **k))
@@ -56,25 +57,13 @@ def test_the_check_traces_a_walker_only_if_it_completes_its_cycles(monkeypatch):
     walker = walking.walking_objective(
         config.parse_config({"simulation": {"gait_cycles": 1, "time_limit_s": 2.0}})
     )
+    t = convergence.table(walker, x, traced=False)  # the rollout's values only
+    assert t["walked"] and not traced and t["mechanical_cost_of_transport"] > 0.0
+    assert all(t[k] is None for k in convergence.TABLE1[:-1])
+    assert t["stance_knee"] == "not computed: not traced"
     t = convergence.table(walker, x)
     assert t["walked"] and len(traced) == 1  # describe and the stance knee share one trace
     assert not str(t["stance_knee"]).startswith("not computed")
-
-
-def test_a_table_built_untraced_has_only_the_rollouts_values(monkeypatch):
-    """traced=False: a walker's table keeps walking, c_mt and the ledger but records no trace."""
-    traced = []
-    arrays = trace.arrays
-    monkeypatch.setattr(trace, "arrays", lambda *a, **k: traced.append(1) or arrays(*a, **k))
-    x = np.asarray(params.to_normalized(params.defaults()), np.float32)
-    walker = walking.walking_objective(
-        config.parse_config({"simulation": {"gait_cycles": 1, "time_limit_s": 2.0}})
-    )
-    t = convergence.table(walker, x, traced=False)
-    assert t["walked"] and not traced
-    assert t["mechanical_cost_of_transport"] > 0.0
-    assert all(t[k] is None for k in convergence.TABLE1[:-1])
-    assert t["stance_knee"] == "not computed: not traced"
 
 
 def test_the_check_traces_at_dt_only_a_walker_that_completes_its_cycles_at_half_of_it(
