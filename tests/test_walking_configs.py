@@ -121,7 +121,7 @@ def breakage(draw, doc: dict, folder: Path) -> dict | bytes:
         else:
             stage = draw(st.sampled_from(stages))
             if how == "missing":
-                stage.pop("name")
+                stage.pop("name", None)  # an earlier breakage may have taken it
             else:
                 stage["name"] = {"pattern": "Fast Stage", "reserved": "refine"}[how]
         return out
