@@ -54,6 +54,7 @@ class _Books:
     history: list[dict]
     evaluations: int
     wall_before: float
+    prepared: runs.Prepared | None  # an overwritten run's files, kept until the first save
     started: float = dataclasses.field(default_factory=time.perf_counter)
 
     def wall(self) -> float:
@@ -75,6 +76,9 @@ class _Books:
         }
         checkpoint.save_checkpoint(self.path / "checkpoint.pkl", self.fingerprint, doc)
         runs.write_history(self.path / "history.csv", self.history)
+        if self.prepared is not None:
+            self.prepared.keep()
+            self.prepared = None
 
 
 def _objectives(
@@ -107,16 +111,50 @@ def search(
     writer = jax.process_index() == 0
     plan = stages(cfg)
     objectives = _objectives(plan, objective_for)
+    doc = None
+    prepared = None
+    if resume:
+        doc = checkpoint.load_checkpoint(run_dir / "checkpoint.pkl", cfg.fingerprint())
+        if isinstance(doc, dict) and doc.get("stage") == "done":
+            return _finished(run_dir)
+    elif writer:
+        prepared = runs.prepare(run_dir, cfg.output.overwrite)
+    try:
+        if writer and not (run_dir / "config.yaml").exists():
+            files.write_text(run_dir / "config.yaml", cfg.to_yaml())
+        return _search(cfg, objectives, plan, doc, prepared, quiet, stop)
+    except BaseException:
+        if prepared is not None:
+            prepared.undo()  # failed before its first checkpoint: the folder as it was
+        raise
+
+
+def _finished(run_dir: Path) -> Outcome:
+    """A finished run, resumed: its results as they are, nothing written."""
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        raise RunError(f"{run_dir} holds a finished run whose summary.json is unreadable") from None
+    if jax.process_index() == 0:
+        print(f"nothing to resume: {run_dir} holds a finished run", file=sys.stderr)
+    return Outcome(True, run_dir, summary)
+
+
+def _search(
+    cfg: Config,
+    objectives: list[Objective],
+    plan: tuple[Stage, ...],
+    doc: dict[str, Any] | None,
+    prepared: runs.Prepared | None,
+    quiet: bool,
+    stop: Callable[[], bool],
+) -> Outcome:
+    """The stages and picks of `search`, from the checkpoint `doc` if resumed."""
+    run_dir = Path(cfg.output.dir)
+    writer = jax.process_index() == 0
     dim = objectives[0].dim
     names = [s.name for s in plan]
     k = cfg.pick.candidates
-    doc = None
-    if resume:
-        doc = checkpoint.load_checkpoint(run_dir / "checkpoint.pkl", cfg.fingerprint())
-    elif writer:
-        runs.prepare(run_dir, cfg.output.overwrite)
-    if writer and not (run_dir / "config.yaml").exists():
-        files.write_text(run_dir / "config.yaml", cfg.to_yaml())
     try:
         books = _Books(
             run_dir,
@@ -125,6 +163,7 @@ def search(
             list(doc["history"]) if doc else [],
             int(doc["evaluations"]) if doc else 0,
             float(doc["wall_s"]) if doc else 0.0,
+            prepared,
         )
         at = (
             len(plan) if doc and doc["stage"] == "done" else names.index(doc["stage"]) if doc else 0
@@ -261,6 +300,7 @@ def _finish(
         "problem": objective.name,
         "algorithm": last["algorithm"],
         "refine_method": cfg.refine.method,
+        "start": cfg.start(),
         "complete": complete,
         "generations": sum(by_stage[s.name]["generations"] for s in ga_ran),
         "evaluations": books.evaluations,

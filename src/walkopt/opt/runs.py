@@ -3,19 +3,22 @@
 A folder holds config.yaml (resolved), best_params.json (physical values, for the 19 model
 parameters), history.csv (one row per GA generation / refinement iteration), trace.npz (rollout of the
 best point, when the objective can trace), summary.json and checkpoint.pkl (`opt.checkpoint`), and
-later report/ (`walkopt.report`). `--overwrite` replaces the whole folder, but only a folder that
-looks like a results folder: a user's unrelated folder is never emptied.
+later report/ (`walkopt.report`). `--overwrite` replaces the files walkopt lists as its own in the
+folder's manifest and nothing else; a folder without one is never touched.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import dataclasses
 import io
+import os
 import shutil
 from pathlib import Path
 
 from walkopt import io as files
-from walkopt.config import ConfigError, load_config
+from walkopt import manifest
 
 ARTIFACTS = (
     "config.yaml",
@@ -25,6 +28,8 @@ ARTIFACTS = (
     "summary.json",
     "checkpoint.pkl",
 )
+"""The files of a run; the manifest (`walkopt.manifest`) lists them when the run begins."""
+PREVIOUS = ".walkopt-previous"  # an overwritten run's files, until the new run's first checkpoint
 HISTORY_COLUMNS = (
     "stage",
     "iteration",
@@ -53,50 +58,101 @@ def write_history(path: Path, rows: list[dict]) -> None:
     files.write_text(path, buffer.getvalue())
 
 
-def is_results_folder(path: Path) -> bool:
-    """Whether `path` looks like a results folder: a checkpoint, a summary or a walkopt config."""
-    if (path / "checkpoint.pkl").is_file() or (path / "summary.json").is_file():
-        return True
-    try:
-        load_config(path / "config.yaml")  # a config.yaml of something else is no sign
-    except ConfigError:
-        return False
-    return True
+@dataclasses.dataclass
+class Prepared:
+    """A results folder ready for a run, holding an overwritten run's files aside until the new
+    run has saved its first checkpoint (`keep`), or putting them back if it fails first (`undo`)."""
+
+    path: Path
+    previous: bool = False  # an earlier run's files are in PREVIOUS
+
+    def keep(self) -> None:
+        """The new run has saved its work: the earlier run's files go."""
+        if self.previous:
+            shutil.rmtree(self.path / PREVIOUS, ignore_errors=True)
+            self.previous = False
+
+    def undo(self) -> None:
+        """The new run failed before saving anything: its files go, the earlier run's come back."""
+        if not self.previous:
+            return
+        _remove(self.path, manifest.read(self.path) or ARTIFACTS)
+        (self.path / manifest.NAME).unlink(missing_ok=True)
+        _move(self.path / PREVIOUS, self.path, _listing(self.path / PREVIOUS))
+        shutil.rmtree(self.path / PREVIOUS, ignore_errors=True)
+        self.previous = False
 
 
-def prepare(path: str | Path, overwrite: bool) -> Path:
-    """Create the results folder; refuse a non-empty one unless `overwrite` (then empty it).
+def prepare(path: str | Path, overwrite: bool) -> Prepared:
+    """Create the results folder (or take an empty one) and list walkopt's files in its manifest.
 
-    Only a folder that looks like a results folder (`is_results_folder`) is overwritten: anything
-    else is refused, whatever `overwrite` says.
+    A non-empty folder is refused unless it has walkopt's manifest and `overwrite` is set; then
+    the files the manifest lists are moved aside (`Prepared`), and the folder's other files stay.
     """
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise RunError(f"results path {path} exists and is not a folder")
+    prepared = Prepared(path)
+    try:
+        owned = manifest.read(path) if path.is_dir() else None
+    except manifest.ManifestError as e:
+        raise RunError(f"refusing to overwrite {path}: {e}") from None
     if path.is_dir() and any(path.iterdir()):
+        if owned is None:
+            raise RunError(
+                f"refusing to use {path}: it is not empty and walkopt did not create it (no "
+                f"{manifest.NAME}); choose another folder"
+            )
         if not overwrite:
             resume = (
                 f" or --resume {path} to continue it" if (path / "checkpoint.pkl").exists() else ""
             )
             raise RunError(
-                f"results folder {path} already exists; use --overwrite to replace it{resume}"
-            )
-        if not is_results_folder(path):
-            raise RunError(
-                f"refusing to overwrite {path}: it is not a walkopt results folder (no "
-                "checkpoint.pkl, summary.json or walkopt config.yaml); remove it yourself or "
-                "choose another folder"
+                f"results folder {path} already exists; use --overwrite to replace its walkopt "
+                f"files{resume}"
             )
         try:
-            for entry in path.iterdir():  # the folder itself stays (it may be a link)
-                if entry.is_dir() and not entry.is_symlink():
-                    shutil.rmtree(entry)
-                else:
-                    entry.unlink()
+            shutil.rmtree(path / PREVIOUS, ignore_errors=True)  # left by a run killed early
+            _move(path, path / PREVIOUS, (*owned, manifest.NAME))
         except OSError as e:
-            raise RunError(f"cannot empty results folder {path}: {e.strerror}") from None
+            raise RunError(f"cannot replace the files of {path}: {e.strerror}") from None
+        prepared.previous = True
     try:
         path.mkdir(parents=True, exist_ok=True)
+        manifest.add(path, ARTIFACTS)
     except OSError as e:
+        prepared.undo()
         raise RunError(f"cannot create results folder {path}: {e.strerror}") from None
-    return path
+    return prepared
+
+
+def _listing(folder: Path) -> list[str]:
+    """Every file under `folder`, relative to it."""
+    return [str(p.relative_to(folder)) for p in folder.rglob("*") if not p.is_dir()]
+
+
+def _move(source: Path, target: Path, names: tuple[str, ...] | list[str]) -> None:
+    """Move the listed files that exist from `source` to `target`, keeping their relative paths;
+    folders left empty in `source` go."""
+    for name in names:
+        old = source / name
+        if old.is_file() or old.is_symlink():
+            (target / name).parent.mkdir(parents=True, exist_ok=True)
+            os.replace(old, target / name)
+    _prune(source, names)
+
+
+def _remove(folder: Path, names: tuple[str, ...]) -> None:
+    """Delete the listed files that exist; folders left empty go."""
+    for name in names:
+        if (folder / name).is_file() or (folder / name).is_symlink():
+            (folder / name).unlink()
+    _prune(folder, names)
+
+
+def _prune(folder: Path, names: tuple[str, ...] | list[str]) -> None:
+    """Remove the now-empty subfolders of the listed files (never `folder` itself)."""
+    parents = {p for n in names for p in Path(n).parents if p != Path(".")}
+    for sub in sorted(parents, key=lambda p: -len(p.parts)):
+        with contextlib.suppress(OSError):
+            (folder / sub).rmdir()  # only if empty
