@@ -172,21 +172,35 @@ def test_mjx_matches_mujoco_c(model: mujoco.MjModel) -> None:
 def test_cli_writes_loadable_model(tmp_path, capsys) -> None:
     out = tmp_path / "walker.xml"
     assert (
-        body_cli.main(["--out", str(out), "--height", "1.6", "--mass", "55", "--timestep", "0.001"])
+        body_cli.main(["--out", str(out), "--height", "1.6", "--mass", "55", "--timestep", "2.5e-4"])
         == 0
     )
     assert str(out) in capsys.readouterr().out
     model = mujoco.MjModel.from_xml_path(str(out))
     assert model.nq == model.nv == 9
     assert tuple(model.site(i).name for i in range(model.nsite)) == body.SITES
-    assert model.opt.timestep == 0.001
+    assert model.opt.timestep == 2.5e-4
     assert model.body_mass.sum() == pytest.approx(55.0, rel=1e-3)
 
 
-@pytest.mark.parametrize("bad", [["--height", "-1"], ["--mass", "abc"], ["--timestep", "0"]])
-def test_cli_rejects_bad_values(tmp_path, capsys, bad: list[str]) -> None:
+@pytest.mark.parametrize(
+    ("bad", "why"),
+    [
+        (["--height", "-1"], "--height: must be >= 1.0, got -1.0"),
+        (["--height", "inf"], "--height: Input should be a finite number"),
+        (["--height", "100"], "--height: must be <= 2.5, got 100.0"),
+        (["--mass", "abc"], "--mass: not a number: 'abc'"),
+        (["--mass", "1e308"], "--mass: must be <= 200.0, got 1e+308"),
+        (["--timestep", "0"], "--timestep: must be >= 1e-05, got 0.0"),
+        (["--timestep", "0.001"], "--timestep: must be <= 0.0005, got 0.001"),
+    ],
+)
+def test_cli_holds_values_to_the_configs_bounds(tmp_path, capsys, bad: list[str], why) -> None:
+    # the bounds of subject.height_m, subject.mass_kg and simulation.timestep_s: no MJCF of
+    # inf / NaN values that MuJoCo then refuses
     out = tmp_path / "walker.xml"
     assert body_cli.main(["--out", str(out), *bad]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("walkopt.body: error: argument --")
+    assert why in err
     assert not out.exists()

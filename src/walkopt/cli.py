@@ -1,5 +1,5 @@
-"""What every command shares: one-line errors with exit status 2, argument parsing that says so,
-and `--version`.
+"""What every command shares: one-line errors with exit status 2, argument parsing that says so
+(no abbreviated options, no empty paths), and `--version`.
 
 Bad input never gets a traceback: each entry point catches its known errors and reports them here
 as ``PROG: error: MESSAGE`` on one line of stderr.
@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import sys
+from pathlib import Path
 
 EXIT_USAGE = 2
 
@@ -33,13 +34,20 @@ class Parser(argparse.ArgumentParser):
     answers `--version` with `walkopt X.Y.Z`."""
 
     def __init__(self, *args, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
+        super().__init__(*args, allow_abbrev=False, **kwargs)  # --ov is not --overwrite
         self.add_argument(
             "--version", action="version", version=f"walkopt {version()}", help="print the version"
         )
 
     def error(self, message: str) -> None:
         raise UsageError(message)
+
+
+def path(text: str) -> Path:
+    """A path argument: not empty (an unset shell variable), `~` expanded."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a path, got an empty string")
+    return Path(text).expanduser()
 
 
 def fail(prog: str, message: str) -> int:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+import reprlib
 from pathlib import Path
 from typing import Annotated, Any, Literal, get_args
 
@@ -27,16 +28,8 @@ from pydantic import (
     model_validator,
 )
 
-from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS
-
-_FLOAT_TEXT = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)[eE][+-]?\d+$")
-
-
-def _yaml_exponent(value: Any) -> Any:
-    """Accept '5e-4': YAML 1.1 (PyYAML) reads exponent numbers without a dot as strings."""
-    if isinstance(value, str) and _FLOAT_TEXT.match(value.strip()):
-        return float(value)
-    return value
+from walkopt import yaml12
+from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS, MIN_DT
 
 
 def _list_as_tuple(value: Any) -> Any:
@@ -44,7 +37,6 @@ def _list_as_tuple(value: Any) -> Any:
     return tuple(value) if isinstance(value, list) else value
 
 
-Number = Annotated[float, BeforeValidator(_yaml_exponent)]
 GAAlgorithm = Literal["SimpleGA", "MR15_GA", "SAMR_GA", "GESMR_GA"]
 ESAlgorithm = Literal["CMA_ES", "Sep_CMA_ES", "SNES", "PGPE"]
 GA_ALGORITHMS: tuple[str, ...] = get_args(GAAlgorithm)
@@ -63,21 +55,22 @@ class _Section(BaseModel):
 class Subject(_Section):
     """The simulated person (the paper's subject: 1.87 m, 81.9 kg)."""
 
-    height_m: Number = Field(DEFAULT_HEIGHT, ge=1.0, le=2.5)
-    mass_kg: Number = Field(DEFAULT_MASS, ge=20.0, le=200.0)
+    height_m: float = Field(DEFAULT_HEIGHT, ge=1.0, le=2.5)
+    mass_kg: float = Field(DEFAULT_MASS, ge=20.0, le=200.0)
 
 
 class Simulation(_Section):
     """Rollout settings."""
 
-    timestep_s: Number = Field(DEFAULT_DT, gt=0.0, le=DEFAULT_DT)
+    timestep_s: float = Field(DEFAULT_DT, ge=MIN_DT, le=DEFAULT_DT)
     """At most the default 0.5 ms: the step at which walkers were shown to keep their gait when it
-    is halved (docs/results.md); at 1 ms walkers of the earlier model fell within 3 steps."""
+    is halved (docs/results.md); at 1 ms walkers of the earlier model fell within 3 steps. At
+    least 10 us: 2 million steps for a 20 s rollout."""
     gait_cycles: int = Field(10, ge=1, le=100)
-    time_limit_s: Number = Field(20.0, gt=0.0, le=600.0)
+    time_limit_s: float = Field(20.0, gt=0.0, le=600.0)
     hip_switch_event: Literal["max_knee_extension", "heel_strike"] = "max_knee_extension"
-    chunk_s: Number = Field(0.5, gt=0.0, le=600.0)
-    start_speed_factors: Annotated[tuple[Number, ...], BeforeValidator(_list_as_tuple)] = Field(
+    chunk_s: float = Field(0.5, gt=0.0, le=600.0)
+    start_speed_factors: Annotated[tuple[float, ...], BeforeValidator(_list_as_tuple)] = Field(
         (1.0,), min_length=1, max_length=16
     )
     """Each candidate is rolled out from the start state with its velocities scaled by each factor;
@@ -99,12 +92,12 @@ class GA(_Section):
     initial std is `mutation_std` and whose other settings are evosax's defaults."""
     population: int = Field(256, ge=4, le=1_000_000)
     generations: int = Field(50, ge=1, le=1_000_000)
-    mutation_std: Number = Field(0.05, gt=0.0, le=1.0)
+    mutation_std: float = Field(0.05, gt=0.0, le=1.0)
     start: str = "literature"
     """The initial population's center: `literature`, `default` (the walking set) or a parameter
     file (`best_params.json` of an earlier run; in a config file, relative to its folder)."""
-    init_std: Number = Field(0.1, ge=0.0, le=1.0)
-    elite_ratio: Number = Field(0.25, gt=0.0, lt=1.0)
+    init_std: float = Field(0.1, ge=0.0, le=1.0)
+    elite_ratio: float = Field(0.25, gt=0.0, lt=1.0)
     seed: int = Field(0, ge=0, lt=2**32)  # jax.random.key takes a uint32
 
     @field_validator("start")
@@ -126,12 +119,12 @@ class Cost(_Section):
     `half_timestep` scores each candidate by the worse of its cost at the time step and at half of
     it (nominal start), so the search sees whether its gait exists at both."""
 
-    speed_range_m_s: Annotated[tuple[Number, Number], BeforeValidator(_list_as_tuple)] | None = None
-    speed_weight: Number = Field(1.0, ge=0.0, le=1000.0)
-    step_length_range_m: (
-        Annotated[tuple[Number, Number], BeforeValidator(_list_as_tuple)] | None
-    ) = None
-    step_length_weight: Number = Field(1.0, ge=0.0, le=1000.0)
+    speed_range_m_s: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] | None = None
+    speed_weight: float = Field(1.0, ge=0.0, le=1000.0)
+    step_length_range_m: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] | None = (
+        None
+    )
+    step_length_weight: float = Field(1.0, ge=0.0, le=1000.0)
     half_timestep: bool = False
 
     @field_validator("speed_range_m_s", "step_length_range_m")
@@ -160,12 +153,12 @@ class Refine(_Section):
     method: Literal["adam", "lbfgs", "smoothed", "alpha", "none"] = "smoothed"
     iterations: int = Field(12, ge=0, le=100_000)
     top_k: int = Field(1, ge=1, le=1000)
-    learning_rate: Number = Field(0.02, gt=0.0, le=100.0)
-    max_grad_norm: Number = Field(1.0, gt=0.0)
-    smoothing_std: Number = Field(0.01, gt=0.0, le=0.5)
+    learning_rate: float = Field(0.02, gt=0.0, le=100.0)
+    max_grad_norm: float = Field(1.0, gt=0.0)
+    smoothing_std: float = Field(0.01, gt=0.0, le=0.5)
     samples: int = Field(16, ge=1, le=4096)
     seed: int = Field(0, ge=0, lt=2**32)  # jax.random.key takes a uint32
-    window_s: Number = Field(0.0, ge=0.0, le=1000.0)
+    window_s: float = Field(0.0, ge=0.0, le=1000.0)
     """Truncated gradient (adam, lbfgs, alpha): the state's derivative is cut every `window_s` of
     simulated time (s; 0 = the whole rollout), see `walkopt.model.sim.run`."""
     event_timing: bool = False
@@ -182,7 +175,7 @@ class Pick(_Section):
     half_timestep: bool = True
     """Re-run each walker at dt / 2 (`walkopt.opt.convergence`); a walker whose gait changes by
     more than `half_timestep_tolerance` is passed over while another candidate may still pass."""
-    half_timestep_tolerance: Number = Field(0.02, gt=0.0, le=1.0)
+    half_timestep_tolerance: float = Field(0.02, gt=0.0, le=1.0)
     restarts: int = Field(0, ge=0, le=4)
     """When no candidate passes, run the last GA stage again at half the time step (restart N at
     dt / 2^N, named <stage>_rN), around the same start and with the same key, each followed by its
@@ -301,14 +294,39 @@ class Config(_Section):
         """The resolved configuration as YAML (every key, defaults filled in)."""
         return yaml.safe_dump(self.model_dump(), sort_keys=False)
 
+    def start(self) -> str:
+        """Where the first stage starts: a named parameter set or a parameter file."""
+        return self.stage_configs()[0][1].ga.start
+
+    def with_start(self, start: str) -> Config:
+        """This config started from `start` (a named set or a .json file), in every stage."""
+        update: dict[str, Any] = {"ga": self.ga.model_copy(update={"start": start})}
+        if self.stages and "start" in self.stages[0].ga:
+            first = self.stages[0]
+            ga = {**first.ga, "start": start}
+            update["stages"] = (first.model_copy(update={"ga": ga}), *self.stages[1:])
+        return self.model_copy(update=update)
+
     def fingerprint(self) -> str:
-        """Hash of everything that determines the results (all but `output`)."""
+        """Hash of everything that determines the results: all but `output`, and the content of
+        the parameter file the search starts from (None when it cannot be read)."""
         doc = self.model_dump(exclude={"output"})
+        start = self.start()
+        if start.endswith(".json"):
+            try:
+                doc["start_sha256"] = hashlib.sha256(Path(start).read_bytes()).hexdigest()
+            except OSError:
+                doc["start_sha256"] = None
         return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
 
+_REPR = reprlib.Repr()  # bounded: a value of a million items is cut, not printed
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring = 2, 4, 4, 40
+
+
 def _short(value: Any) -> str:
-    text = repr(value).replace("\n", " ")
+    """A value on one line, cut short (bounded work whatever its size)."""
+    text = _REPR.repr(value).replace("\n", " ")
     return text if len(text) <= 60 else text[:57] + "..."
 
 
@@ -364,14 +382,23 @@ def parse_config(doc: Any, source: str = "config", folder: str | Path | None = N
     return cfg if folder is None else _paths_from(cfg, Path(folder))
 
 
+def resolve_path(text: str, folder: str | Path = ".") -> str:
+    """A path as a user means it: `~` expanded, a relative path read from `folder`, absolute."""
+    return str((Path(folder) / Path(text).expanduser()).resolve())
+
+
 def _paths_from(cfg: Config, folder: Path) -> Config:
     """`cfg` with the paths it was given (not its defaults) absolute, read from `folder`."""
-    update = {}
+    update: dict[str, Any] = {}
     if "start" in cfg.ga.model_fields_set and cfg.ga.start.endswith(".json"):
-        start = str((folder / cfg.ga.start).resolve())
+        start = resolve_path(cfg.ga.start, folder)
         update["ga"] = cfg.ga.model_copy(update={"start": start})
+    if cfg.stages and str(cfg.stages[0].ga.get("start", "")).endswith(".json"):
+        first = cfg.stages[0]
+        ga = {**first.ga, "start": resolve_path(first.ga["start"], folder)}
+        update["stages"] = (first.model_copy(update={"ga": ga}), *cfg.stages[1:])
     if "dir" in cfg.output.model_fields_set:
-        out = str((folder / cfg.output.dir).resolve())
+        out = resolve_path(cfg.output.dir, folder)
         update["output"] = cfg.output.model_copy(update={"dir": out})
     return cfg.model_copy(update=update)
 
@@ -392,14 +419,9 @@ def load_config(path: str | Path) -> Config:
     except OSError as e:
         raise ConfigError(f"cannot read config file {path}: {e.strerror}") from None
     try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        problem = getattr(e, "problem", None) or "parse error"
-        raise ConfigError(f"config file {path} is not valid YAML: {problem}{where}") from None
-    except RecursionError:
-        raise ConfigError(f"config file {path} is nested too deeply") from None
+        doc = yaml12.load(text)
+    except yaml12.YAMLError as e:
+        raise ConfigError(f"config file {path} is not valid YAML: {e}") from None
     if doc is None:
         raise ConfigError(f"config file {path} is empty")
     return parse_config(doc, str(path), path.parent)

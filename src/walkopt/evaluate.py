@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -30,18 +30,18 @@ def _parser() -> argparse.ArgumentParser:
         description="One rollout of the walking model: its metrics, and optionally its trace.",
     )
     ap.add_argument(
-        "--config", type=Path, help="YAML config (subject, simulation); default: built-in"
+        "--config", type=cli.path, help="YAML config (subject, simulation); default: built-in"
     )
     ap.add_argument(
-        "--params", type=Path, help="parameter file (JSON); default: the walking default set"
+        "--params", type=cli.path, help="parameter file (JSON); default: the walking default set"
     )
     ap.add_argument("--json", action="store_true", help="print one JSON object")
-    ap.add_argument("--trace", type=Path, help="write the rollout's trace to this .npz file")
+    ap.add_argument("--trace", type=cli.path, help="write the rollout's trace to this .npz file")
     return ap
 
 
 def _unwritable(path: Path) -> str | None:
-    """Why a file cannot be written at `path` (checked before the rollout), or None."""
+    """Why a file cannot be written at `path` (tried before the rollout), or None."""
     folder = path.parent
     if path.is_dir():
         return "it is a folder"
@@ -49,9 +49,76 @@ def _unwritable(path: Path) -> str | None:
         return f"folder {folder} does not exist"
     if not folder.is_dir():
         return f"{folder} is not a folder"
-    if not os.access(folder, os.W_OK):
-        return f"folder {folder} is not writable"
+    try:  # the only sure test: a file made and removed where the trace goes
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".walkopt-probe-"):
+            pass
+    except OSError as e:
+        return f"cannot create a file in {folder} ({e.strerror})"
     return None
+
+
+SCORED = (
+    ("walked", "", "completed the gait cycles (simulation.gait_cycles) without falling"),
+    ("cost", "", "the search's cost (eq. 6-8): c_mt plus any band penalty, 10 / (D + N) if not"),
+    ("mechanical_cost_of_transport", "", "c_mt = W+ / (m g D) of a walker (Table I); - if not"),
+    ("cost_of_transport", "", "W+ / (m g D) over the distance covered, walker or not"),
+    ("positive_work_J", "J", "W+: the muscles' CE positive work, both legs"),
+    ("distance_m", "m", "D: distance walked"),
+    ("steps", "", "N: heel strikes"),
+    ("gait_cycles", "", "right-leg gait cycles completed"),
+    ("mean_speed_m_s", "m/s", "D / time of a walker's gait cycles"),
+    ("sim_time_s", "s", "simulated time (to the last cycle's end for a walker)"),
+    ("fell", "", "the body fell"),
+    ("fall_time_s", "s", "when it fell"),
+    ("ankle_pd_work_J", "J", "the swing ankle PD's work (booked, not in the cost)"),
+    ("joint_limit_work_J", "J", "the joint stops' work (booked, not in the cost)"),
+)
+"""The scored rollout: the cost's gait cycles, from the worst start speed of the config."""
+TRACED = (
+    ("trace_gait_cycles", "", "gait cycles of the traced rollout (run past the cost's horizon)"),
+    ("trace_fell", "", "the traced rollout fell"),
+    ("speed", "m/s", "mean speed over the trace's steady cycles (the first 2 skipped)"),
+    ("stride_time", "s", "stride time, steady cycles"),
+    ("step_time", "s", "step time, steady cycles"),
+    ("step_length", "m", "step length, steady cycles"),
+    ("cadence", "steps/min", "cadence, steady cycles"),
+    ("n_cycles", "", "steady right-leg cycles averaged"),
+    ("gait_metrics", "", "why the steady-cycle metrics are missing"),
+)
+"""The traced rollout: from the nominal start, 3 gait cycles past the cost's horizon."""
+
+
+def _value(v: object) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if v is None:
+        return "-"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def _text(m: dict) -> str:
+    """The metrics as tables: the scored rollout, the traced one, and the energy ledger."""
+    lines = []
+    for title, rows in (
+        ("scored rollout (the cost's gait cycles, from the worst start speed)", SCORED),
+        ("traced rollout (nominal start, past the cost's horizon)", TRACED),
+    ):
+        lines.append(title)
+        for key, unit, meaning in rows:
+            if key in m:
+                lines.append(f"  {key:<30}{_value(m[key]):>10} {unit:<9} {meaning}")
+    energy = m.get("energy", {})
+    lines.append("energy ledger (J, whole scored rollout; walkopt.model.ledger)")
+    scalars = {k: v for k, v in energy.items() if not isinstance(v, dict)}
+    for key, v in scalars.items():
+        lines.append(f"  {key:<30}{_value(v):>10}")
+    tables = {k: v for k, v in energy.items() if isinstance(v, dict)}
+    for names in dict.fromkeys(tuple(v) for v in tables.values()):
+        lines.append("  " + " " * 30 + "".join(f"{n:>10}" for n in names))
+        for key, v in tables.items():
+            if tuple(v) == names:
+                lines.append(f"  {key:<30}" + "".join(f"{_value(x):>10}" for x in v.values()))
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,15 +140,11 @@ def main(argv: list[str] | None = None) -> int:
 
     from walkopt.opt import walking
 
-    obj = walking.walking_objective(cfg.last_stage())
+    # the point evaluated is `physical`: the config's ga.start is not read
+    obj = walking.walking_objective(cfg.last_stage().with_start("default"))
     x = np.asarray(params.to_normalized(physical), np.float32)
     m = obj.describe(x)
-    if args.json:
-        print(json.dumps(m))
-    else:
-        width = max(map(len, m))
-        for k, v in m.items():
-            print(f"{k:<{width}}  {v:.4g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+    print(json.dumps(m) if args.json else _text(m))
     if args.trace is not None:
         try:
             io.write_npz(args.trace, obj.trace(x))

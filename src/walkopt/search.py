@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import dataclasses
 import os
 import signal
 import sys
@@ -27,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from walkopt import cli
-from walkopt.config import Config, ConfigError, load_config
+from walkopt.config import Config, ConfigError, load_config, resolve_path
 
 PROG = "walkopt.search"
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
@@ -35,11 +34,22 @@ EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 def _parser() -> argparse.ArgumentParser:
     parser = cli.Parser(prog=f"python -m {PROG}", description="GA + gradient search.")
-    parser.add_argument("config", help="YAML config file")
-    parser.add_argument("--resume", metavar="RUN_DIR", help="continue the run in this folder")
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing folder")
-    parser.add_argument("--out", metavar="DIR", help="results folder (default: output.dir)")
-    parser.add_argument("--params", metavar="FILE", help="start from this parameter file (JSON)")
+    parser.add_argument("config", type=cli.path, help="YAML config file")
+    parser.add_argument(
+        "--resume", type=cli.path, metavar="RUN_DIR", help="continue the run in this folder"
+    )
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the walkopt files of an earlier run"
+    )
+    parser.add_argument(
+        "--out", type=cli.path, metavar="DIR", help="results folder (default: output.dir)"
+    )
+    parser.add_argument(
+        "--params",
+        type=cli.path,
+        metavar="FILE",
+        help="start from this parameter file (.json; replaces the first stage's ga.start)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress display")
     return parser
 
@@ -74,14 +84,20 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     try:
         args = _parser().parse_args(argv)
-        if args.resume and args.out:
+        if args.resume is not None and args.out is not None:
             raise cli.UsageError("use either --resume or --out")
+        if args.resume is not None and args.overwrite:
+            raise cli.UsageError("use either --resume or --overwrite")
+        if args.params is not None and args.params.suffix != ".json":
+            raise cli.UsageError(f"--params: expected a parameter file (.json), got {args.params}")
         cfg = load_config(args.config)
     except (cli.UsageError, ConfigError) as e:
         return cli.fail(PROG, str(e))
+    if args.params is not None:  # recorded: config.yaml, summary.json and the fingerprint
+        cfg = cfg.with_start(resolve_path(str(args.params)))
     output = cfg.output.model_copy(
         update={
-            "dir": args.resume or args.out or cfg.output.dir,
+            "dir": str(args.resume or args.out or cfg.output.dir),
             "overwrite": cfg.output.overwrite or args.overwrite,
         }
     )
@@ -131,29 +147,18 @@ def _persistent_cache(jax: Any) -> Iterator[None]:
 def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
     """Build the objective, run the search, report how it ended."""
     import jax
-    import numpy as np
 
-    from walkopt.model import params
     from walkopt.opt import driver
-    from walkopt.opt.objective import Objective
     from walkopt.opt.problems import make_objective
 
-    start = None  # every problem searches the 19-parameter box
-    if args.params:
-        start = np.asarray(params.to_normalized(params.load_json(args.params)), np.float32)
-
-    def objective_for(c: Config) -> Objective:
-        """A stage's objective; `--params` replaces the start point that `ga.start` names."""
-        objective = make_objective(c)
-        return objective if start is None else dataclasses.replace(objective, x0=start)
-
     out = driver.search(
-        cfg, objective_for, bool(args.resume), args.quiet, lambda: stop.signum is not None
+        cfg, make_objective, args.resume is not None, args.quiet, lambda: stop.signum is not None
     )
     if not out.complete:
+        params = f" --params {args.params}" if args.params is not None else ""
         print(
             f"interrupted: checkpoint saved in {out.run_dir}; resume with:\n"
-            f"  python -m {PROG} {args.config} --resume {out.run_dir}",
+            f"  python -m {PROG} {args.config} --resume {out.run_dir}{params}",
             file=sys.stderr,
         )
         return EXIT_SIGNAL.get(stop.signum, 1)

@@ -297,8 +297,9 @@ class _Object(dict):
 
 def _object(pairs: list[tuple[str, object]]) -> _Object:
     obj = _Object(pairs)
-    keys = [k for k, _ in pairs]
-    obj.repeated = tuple(dict.fromkeys(k for i, k in enumerate(keys) if k in keys[:i]))
+    if len(obj) < len(pairs):  # linear: a file of a million keys is read in a second
+        seen: set[str] = set()
+        obj.repeated = tuple(dict.fromkeys(k for k, _ in pairs if k in seen or seen.add(k)))
     return obj
 
 
@@ -348,7 +349,7 @@ def load_json(path: str | Path) -> np.ndarray:
             raise ParamsError(f"{at}: unknown parameter {name!r}")
         return name
 
-    given: list[tuple[str, object, object]] = []  # (name, value, unit or ... if none) in file order
+    given: list[tuple[str, object, dict]] = []  # (name, value, the entry) in file order
     if "parameters" in doc:  # the format of save_json
         extra = [k for k in doc if k not in ("parameters", "normalized")]
         if doc.repeated:
@@ -373,28 +374,30 @@ def load_json(path: str | Path) -> np.ndarray:
                 raise ParamsError(f"{at}: unknown key {unknown[0]!r} in its entry")
             if "value" not in entry:
                 raise ParamsError(f"{at}: its entry has no 'value'")
-            given.append((name, entry["value"], entry.get("unit", ...)))
+            given.append((name, entry["value"], entry))
     else:  # a flat {name: value} object
         if doc.repeated:
             raise ParamsError(f"{where}: {doc.repeated[0]!r} is given more than once")
-        given = [(known(name, where), value, ...) for name, value in doc.items()]
+        given = [(known(name, where), value, {}) for name, value in doc.items()]
 
     out = defaults()
     seen: set[str] = set()
-    for name, value, unit in given:
+    for name, value, entry in given:
         at = f"{where}: {name!r}"
         if name in seen:
             raise ParamsError(f"{at} is given more than once")
         seen.add(name)
         p = PARAMETERS[INDEX[name]]
-        if unit is not ... and unit != p.unit:
+        if "unit" in entry and entry["unit"] != p.unit:
+            unit = entry["unit"]
             raise ParamsError(f"{at}: unit {_short(unit)} is not its unit {json.dumps(p.unit)}")
-        number = None
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            try:
-                number = float(value)
-            except OverflowError:  # an integer beyond float range
-                number = math.inf
+        for key, bound in (("lower", p.lower), ("upper", p.upper)):
+            if key in entry and _number(entry[key]) != bound:
+                raise ParamsError(
+                    f"{at}: {key} bound {_short(entry[key])} is not the model's {bound:g} "
+                    "(a file of another model version?)"
+                )
+        number = _number(value)
         if number is None or not math.isfinite(number):
             raise ParamsError(f"{at} must be a finite number, got {_short(value)}")
         if not p.lower <= number <= p.upper:
@@ -405,4 +408,34 @@ def load_json(path: str | Path) -> np.ndarray:
         raise ParamsError(
             f"{where}: missing {len(missing)} of the {DIM} parameters: {', '.join(missing)}"
         )
+    if "normalized" in doc:
+        _check_normalized(doc["normalized"], out, where)
     return out
+
+
+NORMALIZED_TOLERANCE = 1e-4
+"""How far a file's `normalized` may be from its values' (float32 rounding is about 1e-7)."""
+
+
+def _number(value: object) -> float | None:
+    """A JSON number as a float (an integer beyond float range is inf); None for anything else."""
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        return None
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf
+
+
+def _check_normalized(listed: object, physical: np.ndarray, where: str) -> None:
+    """A file's `normalized` vector must be its values' (a hand-edited value left it behind)."""
+    numbers = [_number(v) for v in listed] if isinstance(listed, list) else []
+    if len(numbers) != DIM or any(v is None or not math.isfinite(v) for v in numbers):
+        raise ParamsError(f"{where}: 'normalized' must be a list of {DIM} finite numbers")
+    expected = np.asarray(to_normalized(physical), dtype=float)
+    for p, v, e in zip(PARAMETERS, numbers, expected, strict=True):
+        if abs(v - e) > NORMALIZED_TOLERANCE:
+            raise ParamsError(
+                f"{where}: {p.name!r}: 'normalized' lists {v:.6g} but its value gives {e:.6g}; "
+                "make them agree or remove 'normalized'"
+            )

@@ -9,6 +9,7 @@ GRAVITY = 9.81  # m/s^2, the one value of g: body, ground contact, cost and anal
 DEFAULT_HEIGHT = 1.87  # m, Endo & Herr's subject
 DEFAULT_MASS = 81.9  # kg, Endo & Herr's subject
 DEFAULT_DT = 0.0005  # s, integration time step (see docs/model.md, integration)
+MIN_DT = 1e-5  # s, the smallest time step a config may set
 
 UNITS = ("HFL", "HEX", "KHA", "KHP", "KEX", "KFL", "AKP", "SOL", "ADF")  # all nine per leg
 MUSCLES = ("SOL", "HFL", "HEX")  # order of the per-leg muscle arrays (activation, ce_power)

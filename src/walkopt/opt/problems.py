@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
+
 from walkopt.config import Config
+from walkopt.model import params
 from walkopt.opt import synthetic, walking
 from walkopt.opt.objective import Objective
 
 
 def make_objective(cfg: Config) -> Objective:
-    """The objective named by `cfg.problem`."""
-    if cfg.problem == "sphere":
-        return synthetic.sphere()
-    if cfg.problem == "rastrigin":
-        return synthetic.rastrigin()
-    return walking.walking_objective(cfg)
+    """The objective named by `cfg.problem`; a test problem starts from the box's center, or from
+    the parameter file that `ga.start` names."""
+    if cfg.problem == "walking":
+        return walking.walking_objective(cfg)
+    objective = synthetic.sphere() if cfg.problem == "sphere" else synthetic.rastrigin()
+    if not cfg.ga.start.endswith(".json"):
+        return objective
+    x0 = np.asarray(params.to_normalized(params.load_json(cfg.ga.start)), np.float32)
+    return dataclasses.replace(objective, x0=x0)
