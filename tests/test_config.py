@@ -132,7 +132,7 @@ def test_largest_seed_loads(tmp_path):
 
 
 def test_exponent_without_dot_is_a_number(tmp_path):
-    # PyYAML (YAML 1.1) reads 5e-4 as the string "5e-4".
+    # YAML 1.1 (PyYAML's own loader) reads 5e-4 as the string "5e-4"; the config reads YAML 1.2.
     cfg = load_config(
         write(tmp_path, "simulation:\n  timestep_s: 2.5e-4\nga:\n  mutation_std: 1e-2\n")
     )

@@ -111,8 +111,9 @@ def _size(node: yaml.Node, limit: int) -> int:
 
 def load(text: str) -> Any:
     """Parse one YAML document (see the module docstring); raises YAMLError (one line)."""
-    loader = _Loader(text)
+    loader = None
     try:
+        loader = _Loader(text)  # reads the text's first characters: may raise already
         node = loader.get_single_node()
         if node is None:
             return None
@@ -124,8 +125,10 @@ def load(text: str) -> Any:
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" (line {mark.line + 1})" if mark is not None else ""
-        raise YAMLError(f"{getattr(e, 'problem', None) or 'parse error'}{where}") from None
+        problem = getattr(e, "problem", None) or str(e).split("\n")[0]
+        raise YAMLError(f"{problem}{where}") from None
     except RecursionError:
         raise YAMLError("it is nested too deeply") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
