@@ -184,3 +184,11 @@ def test_a_later_stage_runs_a_distribution_strategy_and_resumes(tmp_path):
     assert search.main([str(config), "--resume", str(out), "--quiet"]) == 0
     again = json.loads((out / "summary.json").read_text())
     assert again["best_x"] == summary["best_x"]
+
+
+def test_an_unverified_result_is_explained_in_one_line():
+    assert search._unverified({"walked": True, "converged": True}, 0.02) is None
+    assert search._unverified({"walked": None, "converged": None}, 0.02) is None  # a test problem
+    assert "not a walker" in search._unverified({"walked": False, "converged": None}, 0.02)
+    why = search._unverified({"walked": True, "converged": False}, 0.02)
+    assert "not a verified walker" in why and "by more than 2%" in why and "\n" not in why

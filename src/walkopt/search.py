@@ -173,7 +173,26 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
             f"step: {yes[s.get('converged')]}, {s['evaluations']} evaluations in {s['wall_s']:.1f} s"
             + (f" (restarts: {s['restarts']})" if s["restarts"] else "")
         )
+        why = _unverified(s, cfg.pick.half_timestep_tolerance)
+        if why:
+            print(why)
     return 0
+
+
+def _unverified(summary: dict, tolerance: float) -> str | None:
+    """Why a walking result is not a verified walker, in one line (None when it is one)."""
+    if summary["walked"] is False:
+        return (
+            "the result is not a walker: alone it falls or does not complete its gait cycles "
+            "(every candidate picked is in summary.json's picked_from); search longer"
+        )
+    if summary.get("converged") is False:
+        return (
+            "the result is not a verified walker: at half the time step it falls or its speed, "
+            f"stride, step or c_mt change by more than {tolerance:.0%} (summary.json's "
+            "half_timestep); a short search such as the smoke job often ends so"
+        )
+    return None
 
 
 if __name__ == "__main__":
