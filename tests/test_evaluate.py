@@ -109,3 +109,18 @@ def test_trace_into_a_file_or_onto_a_folder_is_refused(tmp_path, capsys):
         assert evaluate.main(["--trace", str(trace)]) == 2
         out, err = capsys.readouterr()
         assert out == "" and err.count("\n") == 1 and needle in err and str(trace) in err
+
+
+def test_text_output_is_tables_with_the_names_explained(short_config, capsys):
+    assert evaluate.main(["--config", str(short_config)]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert lines[0].startswith("scored rollout") and "{" not in out
+    assert max(map(len, lines)) < 160  # the ledger no longer prints as one dict
+    cost = next(line for line in lines if line.split()[0] == "cost")
+    assert "the search's cost" in cost
+    ledger = lines.index("energy ledger (J, whole scored rollout; walkopt.model.ledger)")
+    header = lines[ledger + 1 :]
+    assert any(line.split() == ["SOL", "HFL", "HEX"] for line in header)
+    assert any(line.split() == ["KHA", "KHP", "KEX", "KFL", "AKP", "ADF"] for line in header)
+    assert any(line.split()[0] == "residual_J" for line in header)

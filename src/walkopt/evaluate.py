@@ -83,7 +83,6 @@ TRACED = (
     ("step_length", "m", "step length, steady cycles"),
     ("cadence", "steps/min", "cadence, steady cycles"),
     ("n_cycles", "", "steady right-leg cycles averaged"),
-    ("gait_metrics", "", "why the steady-cycle metrics are missing"),
 )
 """The traced rollout: from the nominal start, 3 gait cycles past the cost's horizon."""
 
@@ -107,6 +106,8 @@ def _text(m: dict) -> str:
         for key, unit, meaning in rows:
             if key in m:
                 lines.append(f"  {key:<30}{_value(m[key]):>10} {unit:<9} {meaning}")
+    if "gait_metrics" in m:  # why the steady-cycle metrics are missing
+        lines.append(f"  steady cycles: {m['gait_metrics']}")
     energy = m.get("energy", {})
     lines.append("energy ledger (J, whole scored rollout; walkopt.model.ledger)")
     scalars = {k: v for k, v in energy.items() if not isinstance(v, dict)}
@@ -114,10 +115,10 @@ def _text(m: dict) -> str:
         lines.append(f"  {key:<30}{_value(v):>10}")
     tables = {k: v for k, v in energy.items() if isinstance(v, dict)}
     for names in dict.fromkeys(tuple(v) for v in tables.values()):
-        lines.append("  " + " " * 30 + "".join(f"{n:>10}" for n in names))
+        lines.append("  " + " " * 30 + "".join(f"{n:>11}" for n in names))
         for key, v in tables.items():
             if tuple(v) == names:
-                lines.append(f"  {key:<30}" + "".join(f"{_value(x):>10}" for x in v.values()))
+                lines.append(f"  {key:<30}" + "".join(f"{_value(x):>11}" for x in v.values()))
     return "\n".join(lines)
 
 
