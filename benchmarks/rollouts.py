@@ -1,36 +1,47 @@
 """Rollouts per second of the full walking model (JAX/MJX) against native MuJoCo C.
 
-    python benchmarks/rollouts.py                  # populations 1..4096 (CPU), 14 s rollouts
-    python benchmarks/rollouts.py --quick          # populations 1..4096, 1 s rollouts
+    python benchmarks/rollouts.py                  # the full sweep: populations 1..4096 (CPU), 14 s
+    python benchmarks/rollouts.py --quick          # the performance targets only: P = 256, 1 s
     python benchmarks/rollouts.py --json bench.json --populations 256 --seconds 14 --repeats 3
     python benchmarks/rollouts.py --json bench.json  # on a GPU machine: populations 1..16384
 
+--quick measures only what the performance targets read (the last table of the report), 1-s
+rollouts, median of 3: the P = 256 row (on a GPU also P = 16384, the largest), the native C
+baseline, the gradient of one rollout (no batch) and the cold / cached compile. It skips the
+one-device sweep, early termination, the per-stage profile and the generation tail (their JSON
+keys are empty: [] or None). The former --quick (the full sweep at 1-s rollouts) is
+`--seconds 1 --repeats 2 --profile-populations 1 256`.
+
 Every figure is the median of --repeats runs after compilation; compile time is reported apart.
-- Full model: `jax.jit(jax.vmap(sim.rollout))` of --seconds simulated time (14 s ~ 10 gait cycles
-  at the paper's 1.43 s stride; 28000 steps at dt = 0.5 ms) for each population, the batch split
-  over all devices when their number divides it. On CPU a population above 256 per device runs
-  as consecutive batches of that size, as in the search (`batches`), and also in one call
-  (`one_call_steps_per_s`). A walker that falls is frozen but still computed, so this is the
-  cost of full-length rollouts; steps/s = P * n_steps / time.
-- One device: the same sweep (--quick: the reference population only) in a subprocess started
-  with --devices 1 (jax fixes the device count when it is imported); the speedup of all devices.
-- Native MuJoCo C: `mujoco.rollout` (one thread per core) stepping the same MJCF for the same time
-  step and number of steps, physics only (no controls, no applied forces), as many rollouts as the
-  reference population (256, or the largest measured); the full model's steps/s over it.
-- Early termination: one GA generation of random walkers around the literature set (many fall early)
-  with `opt.walking.BatchRunner.run` compacting the survivors every chunk vs advancing the full batch.
-- Gradient: `jax.grad` of one rollout's cost of transport (checkpointed steps) vs the forward run,
-  and the same for a batch of 16 rollouts (vmapped, as the refinement's alpha method runs them).
-- Per-stage profile (P = 1, 16, 256, 1024; --quick: 1 and 256): the time per step of each stage of
+The measurements, by module (all in benchmarks/):
+- Full model (rollouts_timing): `jax.jit(jax.vmap(sim.rollout))` of --seconds simulated time (14 s
+  ~ 10 gait cycles at the paper's 1.43 s stride; 28000 steps at dt = 0.5 ms) for each population,
+  the batch split over all devices when their number divides it. On CPU a population above 256
+  per device runs as consecutive batches of that size, as in the search (`batches`), and also in
+  one call (`one_call_steps_per_s`). A walker that falls is frozen but still computed, so this is
+  the cost of full-length rollouts; steps/s = P * n_steps / time.
+- One device (here): the same sweep in a subprocess started with --devices 1 (jax fixes the
+  device count when it is imported); the speedup of all devices.
+- Native MuJoCo C (rollouts_timing): `mujoco.rollout` (one thread per core) stepping the same MJCF
+  for the same time step and number of steps, physics only (no controls, no applied forces), as
+  many rollouts as the reference population (256, or the largest measured); the full model's
+  steps/s over it.
+- Gradient (rollouts_timing): `jax.grad` of one rollout's cost of transport (checkpointed steps)
+  vs the forward run, and the same for a batch of 16 rollouts (vmapped, as the refinement's alpha
+  method runs them).
+- Per-stage profile (rollouts_profile; P = 1, 16, 256, 1024): the time per step of each stage of
   `sim.step` (sense, ground, gait, actuate, integrate, account) and of its costly parts (the MJX
   rigid-body stages, the linear solve, the fibre step), from XLA's own profile of the rollout
   (`jax.profiler`, operations attributed by their named scopes); the operations executed per
   step and the instructions in the step's optimized HLO.
-- Tail: one generation of each stage of the default job (`--tail-config`), chunk by chunk; the
-  share of its wall time spent while fewer than 10 % of its rollouts are still going.
-- Compile: the P = 256 rollout's trace + compile time in two fresh processes sharing a new
+- Early termination (rollouts_search): one GA generation of random walkers around the literature
+  set (many fall early) with `opt.walking.BatchRunner.run` compacting the survivors every chunk vs
+  advancing the full batch.
+- Tail (rollouts_search): one generation of each stage of the default job (`--tail-config`), chunk
+  by chunk; the share of its wall time spent while fewer than 10 % of its rollouts are still going.
+- Compile (here): the P = 256 rollout's trace + compile time in two fresh processes sharing a new
   persistent compilation cache (cold, then cached).
-- Targets: each goal of the performance issue with its measured value and whether it is met.
+- Targets (here): each goal of the performance issue with its measured value and whether it is met.
 Memory: the increase of the process's peak RSS during a measurement (0 when below an earlier peak)
 and XLA's compiled temporary buffer size.
 
@@ -43,35 +54,31 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import re
-import resource
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+# the measurements, by what they measure (benchmarks/, this script's folder, is on the import path)
+from rollouts_profile import bench_stages
+from rollouts_search import TAIL_LIVE, bench_early, bench_tail
+from rollouts_timing import GRADIENT_BATCH, bench_gradient, bench_native, bench_population
 
 from walkopt.search import set_device_flags
 
 POPULATIONS_CPU = (1, 16, 64, 256, 1024, 4096)
 POPULATIONS_GPU = (1, 16, 64, 256, 1024, 4096, 16384)
-POPULATIONS_QUICK = (1, 16, 64, 256, 1024, 4096)
-PROFILE_POPULATIONS, PROFILE_POPULATIONS_QUICK = (1, 16, 256, 1024), (1, 256)
+POPULATIONS_QUICK, POPULATIONS_QUICK_GPU = (256,), (256, 16384)  # what the targets read
+PROFILE_POPULATIONS = (1, 16, 256, 1024)
 PROFILE_STEPS = 500
 REFERENCE_POPULATION = 256  # population of the native C comparison and the headline ratio
 SECONDS, SECONDS_QUICK = 14.0, 1.0
-REPEATS, REPEATS_QUICK = 3, 2
+REPEATS, REPEATS_QUICK = 3, 3
 EARLY_POPULATION = 256
-GRADIENT_BATCH = 16  # rollouts of the batched gradient measurement (refine.samples' default)
-EARLY_SPREAD = 0.1  # std of the normalized random walkers around the literature set
-SEED = 0
 TAIL_CONFIG = "configs/default.yaml"
-TAIL_LIVE = 0.1  # "the tail": the part of a generation when fewer than this share is still going
 TARGETS = {  # the performance goals: value key -> (goal, "min" = at least / "max" = at most)
     "rollouts_per_s_14s_P256": (30.0, "min"),
     "full_to_c_ratio": (0.5, "min"),
@@ -95,7 +102,7 @@ DEVICE_FLAG = re.compile(r"--xla_force_host_platform_device_count=\S+")
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add = parser.add_argument
-    add("--quick", action="store_true", help="populations 1-256, 1 s, 2 repeats")
+    add("--quick", action="store_true", help="the targets only: P = 256, 1 s, 3 repeats")
     add("--json", metavar="PATH", help="also write the results as JSON")
     add("--populations", type=int, nargs="+", help="population sizes (default by backend)")
     add("--seconds", type=float, help=f"simulated time per rollout (default {SECONDS})")
@@ -116,350 +123,20 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def peak_rss_mib() -> float:
-    """Peak resident memory of this process so far (MiB; Linux reports KiB)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-def median_time(fn: Callable[[], Any], repeats: int) -> float:
-    """Median wall time (s) of `repeats` calls of fn, waiting for the device results."""
-    import jax
-
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        jax.block_until_ready(fn())
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
-
-
-def compile_timed(fn: Callable, *example: Any) -> tuple[Any, float, int | None]:
-    """(compiled fn, trace + compile seconds, XLA temp bytes or None) of jax.jit(fn) at `example`."""
-    import jax
-
-    start = time.perf_counter()
-    compiled = jax.jit(fn).lower(*example).compile()
-    seconds = time.perf_counter() - start
-    stats = compiled.memory_analysis()
-    stats = stats[0] if isinstance(stats, list | tuple) else stats
-    return compiled, seconds, getattr(stats, "temp_size_in_bytes", None)
-
-
-def bench_population(s: Any, p: Any, population: int, repeats: int) -> dict[str, Any]:
-    """Full-length rollouts of a population of copies of p, split over the devices if they divide it.
-
-    Run as the search runs it (consecutive batches of `max_batch` on CPU) and, if that takes more
-    than one batch, also in one call (`one_call_*`)."""
-    from walkopt.opt.walking import max_batch
-
-    size = max_batch(population)
-    batches = -(-population // size)
-    rss0 = peak_rss_mib()
-    run_s, compile_s, temp, sharded = _timed_call(s, p, size, batches, repeats)
-    row = {
-        "population": population,
-        "batches": batches,
-        "rollouts_per_s": population / run_s,
-        "steps_per_s": population * s.cfg.n_steps / run_s,
-        "compile_s": compile_s,
-        "run_s": run_s,
-        "sharded": sharded,
-        "temp_bytes": temp,
-        "peak_rss_delta_mib": peak_rss_mib() - rss0,
-    }
-    if batches > 1:
-        one_s, one_compile_s, one_temp, _ = _timed_call(s, p, population, 1, repeats)
-        row |= {
-            "one_call_steps_per_s": population * s.cfg.n_steps / one_s,
-            "one_call_compile_s": one_compile_s,
-            "one_call_temp_bytes": one_temp,
-        }
-    return row
-
-
-def _timed_call(
-    s: Any, p: Any, size: int, calls: int, repeats: int
-) -> tuple[float, float, int | None, bool]:
-    """Median seconds of `calls` consecutive rollout calls of `size` copies of p; compile seconds,
-    XLA temporaries and whether the batch is split over the devices."""
-    import jax
-    import jax.numpy as jnp
-    import numpy as np
-
-    from walkopt.model import params, sim
-    from walkopt.opt.sharding import population_sharding
-
-    batch = jnp.asarray(np.tile(np.asarray(p, np.float32), (size, 1)))
-    sharding = population_sharding(size)
-    if sharding is not None:
-        batch = jax.device_put(batch, sharding)
-    compiled, compile_s, temp = compile_timed(
-        jax.vmap(lambda q: sim.rollout(s, params.Params.from_vector(q), s.cfg.n_steps)), batch
-    )
-    run_s = median_time(lambda: [compiled(batch) for _ in range(calls)], repeats)
-    return run_s, compile_s, temp, sharding is not None
-
-
-def bench_native(s: Any, batch: int, repeats: int, chunk: int = 1000) -> dict[str, Any]:
-    """Native MuJoCo C rollouts of the same model, start state, time step and number of steps."""
-    import mujoco
-    import numpy as np
-    from mujoco import rollout
-
-    m, n = s.mj, s.cfg.n_steps
-    threads = os.cpu_count() or 1
-    d = mujoco.MjData(m)
-    d.qpos[:], d.qvel[:] = s.q0, s.qd0
-    mujoco.mj_forward(m, d)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    x0 = np.empty(mujoco.mj_stateSize(m, spec))
-    mujoco.mj_getState(m, d, x0, spec)
-    x0 = np.tile(x0, (batch, 1))
-    datas = [mujoco.MjData(m) for _ in range(threads)]
-    lengths = [chunk] * (n // chunk) + ([n % chunk] if n % chunk else [])
-    buffers = {k: np.empty((batch, k, x0.shape[1])) for k in set(lengths)}
-    rss0 = peak_rss_mib()
-    with rollout.Rollout(nthread=threads) as pool:
-
-        def run() -> np.ndarray:
-            x = x0
-            for k in lengths:  # chunks of steps keep the state output small
-                pool.rollout(m, datas, x, nstep=k, state=buffers[k])
-                x = buffers[k][:, -1]
-            return x
-
-        run_s = median_time(run, repeats)
-    return {
-        "batch": batch,
-        "threads": threads,
-        "steps_per_s": batch * n / run_s,
-        "run_s": run_s,
-        "peak_rss_delta_mib": peak_rss_mib() - rss0,
-    }
-
-
-def bench_early(s: Any, center: Any, population: int, repeats: int) -> dict[str, Any]:
-    """GA generation time with and without compaction of the survivors (random walkers).
-
-    Every run is a new population, as in a GA, so a cost that depends on how many walkers are
-    still going after each chunk (a recompilation, say) shows in the timed runs too.
-    """
-    import numpy as np
-
-    from walkopt.config import Config
-    from walkopt.model import params
-    from walkopt.opt.walking import BatchRunner
-
-    rng = np.random.default_rng(SEED)
-
-    def population_() -> np.ndarray:
-        z = rng.standard_normal((population, params.DIM))
-        return np.asarray(params.to_physical(np.clip(center + EARLY_SPREAD * z, 0.0, 1.0)), "f4")
-
-    pops = [population_() for _ in range(repeats + 1)]
-    chunk_s = float(Config().simulation.chunk_s)
-    runner = BatchRunner(s, max(1, round(chunk_s / s.cfg.dt)))
-    out: dict[str, Any] = {"population": population, "chunk_s": chunk_s}
-    for name, compact in (("compact", True), ("no_compact", False)):
-        start = time.perf_counter()
-        _, m = runner.run(pops[0], compact=compact)  # compiles every batch size it meets
-        out[f"{name}_first_s"] = time.perf_counter() - start
-        timed = iter(pops[1:])
-        out[f"{name}_s"] = median_time(
-            lambda c=compact, it=timed: runner.run(next(it), c)[0], repeats
-        )
-    out["speedup"] = out["no_compact_s"] / out["compact_s"]
-    out["fell_fraction"] = float(np.mean(m["fell"]))
-    out["walked_fraction"] = float(np.mean(m["walked"]))
-    fall = m["fall_time_s"][m["fell"]]
-    out["median_fall_time_s"] = float(np.median(fall)) if fall.size else None
-    # the runner advances whole chunks, so its horizon is the time limit rounded up to a chunk
-    horizon = math.ceil(s.cfg.n_steps / runner.chunk_steps) * runner.chunk_steps * s.cfg.dt
-    out["horizon_s"] = horizon
-    out["mean_sim_time_s"] = float(np.mean(m["sim_time_s"]))
-    out["simulated_fraction"] = out["mean_sim_time_s"] / horizon
-    return out
-
-
-def bench_gradient(s: Any, p: Any, repeats: int) -> dict[str, Any]:
-    """jax.grad of one rollout's cost of transport against the forward rollout."""
-    import jax
-    import jax.numpy as jnp
-    import numpy as np
-
-    from walkopt.model import cost, params, sim
-
-    n = s.cfg.n_steps
-
-    def transport_cost(q: jax.Array) -> jax.Array:
-        m = sim.rollout(s, params.Params.from_vector(q), n, remat=True).metrics
-        return cost.cost_of_transport(m.work_ce, s.cfg.mass, m.distance)
-
-    q = jnp.asarray(p, jnp.float32)
-    rss0 = peak_rss_mib()
-    fwd, fwd_compile, fwd_temp = compile_timed(transport_cost, q)
-    grad, grad_compile, grad_temp = compile_timed(jax.grad(transport_cost), q)
-    fwd_s = median_time(lambda: fwd(q), repeats)
-    grad_s = median_time(lambda: grad(q), repeats)
-    # per rollout of a batch, as the refinement's alpha method differentiates its samples
-    qs = jnp.tile(q, (GRADIENT_BATCH, 1))
-    fwd_b = compile_timed(jax.vmap(transport_cost), qs)[0]
-    grad_b = compile_timed(jax.vmap(jax.grad(transport_cost)), qs)[0]
-    fwd_b_s = median_time(lambda: fwd_b(qs), repeats)
-    grad_b_s = median_time(lambda: grad_b(qs), repeats)
-    return {
-        "n_steps": n,
-        "forward_s": fwd_s,
-        "grad_s": grad_s,
-        "ratio": grad_s / fwd_s,
-        "forward_compile_s": fwd_compile,
-        "grad_compile_s": grad_compile,
-        "forward_temp_bytes": fwd_temp,
-        "grad_temp_bytes": grad_temp,
-        "grad_finite": bool(np.all(np.isfinite(np.asarray(grad(q))))),
-        "peak_rss_delta_mib": peak_rss_mib() - rss0,
-        "batch": GRADIENT_BATCH,
-        "batch_forward_s": fwd_b_s,
-        "batch_grad_s": grad_b_s,
-        "batch_ratio": grad_b_s / fwd_b_s,
-    }
-
-
-def bench_stages(s: Any, p: Any, population: int, n_steps: int, repeats: int) -> dict[str, Any]:
-    """Time per step of each stage from XLA's own profile of the rollout.
-
-    The rollout of `n_steps` is timed plainly (median of `repeats`), then run once under
-    `jax.profiler`; every executed XLA operation is attributed to the stage (and the part: `mjx`,
-    `solve`, `fibre`) whose `jax.named_scope` its HLO metadata names (`attribute`). Above the
-    largest CPU batch the profile is of one batch (`batch`). HLO ops: instructions of one step's
-    optimized HLO, fusions' insides too.
-    """
-    import glob
-    import gzip
-
-    import jax
-    import jax.numpy as jnp
-    import numpy as np
-
-    from walkopt.model import params, sim, start
-    from walkopt.opt.sharding import population_sharding
-    from walkopt.opt.walking import max_batch
-
-    size = max_batch(population)
-    batch = jnp.asarray(np.tile(np.asarray(p, np.float32), (size, 1)))
-    sharding = population_sharding(size)
-    if sharding is not None:
-        batch = jax.device_put(batch, sharding)
-    fn = jax.vmap(lambda q: sim.rollout(s, params.Params.from_vector(q), n_steps).data.qpos)
-    compiled, _, _ = compile_timed(fn, batch)
-    step_s = median_time(lambda: compiled(batch), repeats) / n_steps
-    with tempfile.TemporaryDirectory() as folder:
-        jax.profiler.start_trace(folder, create_perfetto_trace=True)
-        jax.block_until_ready(compiled(batch))
-        jax.profiler.stop_trace()
-        (trace,) = glob.glob(f"{folder}/**/perfetto_trace.json.gz", recursive=True)
-        with gzip.open(trace) as f:
-            events = json.load(f)["traceEvents"]
-    durations = [(e["name"], e["dur"]) for e in events if e.get("ph") == "X" and "dur" in e]
-    devices = 1 if sharding is None else len(sharding.device_set)
-    names = [stage.__name__ for stage in sim.STAGES]
-    out = attribute(durations, hlo_scopes(compiled.as_text(), names), names, n_steps, devices,
-                    step_s * 1e6)  # fmt: skip
-    states = jax.jit(jax.vmap(lambda q: start.init(s, params.Params.from_vector(q))))(batch)
-    one_step = jax.vmap(lambda st, q: sim.step(s, st, params.Params.from_vector(q))[0])
-    return {
-        "population": population,
-        "batch": size,
-        "n_steps": n_steps,
-        "step_us": step_s * 1e6,
-        "walker_step_us": step_s * 1e6 / size,
-        **out,
-        "hlo_ops_per_step": _hlo_ops(jax.jit(one_step), states, batch),
-    }
-
-
-PARTS = ("mjx", "solve", "fibre")  # named scopes inside the stages (model.dynamics, sim.actuate)
-CONTAINER = re.compile(r"(while|conditional|call)\b")  # operations that run others (not counted)
-
-
-def hlo_scopes(hlo: str, names: list[str]) -> dict[str, tuple[str, str]]:
-    """Instruction name -> (stage, part) named in its `op_name` metadata ("" where none), from an
-    optimized HLO module's text."""
-    scopes = {}
-    for line in hlo.splitlines():
-        head = re.match(r"\s*(?:ROOT )?%?([\w.\-]+) = ", line)
-        if head is None:
-            continue
-        op = re.search(r'op_name="([^"]*)"', line)
-        path = op.group(1).split("/") if op else []
-        scopes[head.group(1)] = (
-            next((c for c in path if c in names), ""),
-            next((c for c in path if c in PARTS), ""),
-        )
-    return scopes
-
-
-def attribute(
-    durations: list[tuple[str, float]],
-    scopes: dict[str, tuple[str, str]],
-    names: list[str],
-    n_steps: int,
-    devices: int,
-    step_us: float,
-) -> dict[str, Any]:
-    """Per-stage and per-part µs per step from the profiled operations' durations (µs).
-
-    Only the compiled module's operations count, not the loops that run them. The profiler adds
-    its own cost to every operation: the difference between the profiled device time and the
-    plain run's (devices x step_us per step) is taken out evenly per operation, and the rest is
-    scaled to the plain step time, so the stages add up to `step_us`. "other": operations of the
-    loop outside any stage (copies of the carry, the counter).
-    """
-    keys = [*names, "other"]
-    spent, count = dict.fromkeys(keys, 0.0), dict.fromkeys(keys, 0)
-    part_time = dict.fromkeys(PARTS, 0.0)
-    part_count = dict.fromkeys(PARTS, 0)
-    for name, dur in durations:
-        if name not in scopes or CONTAINER.match(name):
-            continue
-        stage, part = scopes[name]
-        stage = stage or "other"
-        spent[stage] += dur
-        count[stage] += 1
-        if part:
-            part_time[part] += dur
-            part_count[part] += 1
-    operations = sum(count.values())
-    profiled = sum(spent.values())
-    overhead = max(profiled - devices * step_us * n_steps, 0.0) / max(operations, 1)
-    corrected = {k: max(spent[k] - overhead * count[k], 0.0) for k in keys}
-    scale = step_us / max(sum(corrected.values()), 1e-30)
-    return {
-        "stage_us": {k: v * scale for k, v in corrected.items()},
-        "part_us": {k: max(part_time[k] - overhead * part_count[k], 0.0) * scale for k in PARTS},
-        "operations_per_step": {k: count[k] / n_steps for k in keys},
-        "profiled_step_us": profiled / devices / n_steps,
-        "profiler_overhead_us_per_operation": overhead,
-    }
-
-
-def _hlo_ops(fn: Any, *example: Any) -> int:
-    """Instructions in the optimized HLO of fn at `example` (all computations)."""
-    text = fn.lower(*example).compile().as_text()
-    return sum(
-        1 for line in text.splitlines() if " = " in line and not line.lstrip().startswith("ROOT")
-    )
-
-
 def sweep_subprocess(
-    args: argparse.Namespace, populations: list[int], extra: list[str], env: dict | None = None
+    args: argparse.Namespace,
+    populations: list[int],
+    extra: list[str],
+    env: dict | None = None,
+    repeats: int | None = None,
 ) -> list[dict]:
-    """The population sweep alone, run in a fresh process with `extra` flags."""
+    """The population sweep alone, run in a fresh process with `extra` flags (and `repeats`
+    timed runs, default args.repeats)."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "sweep.json"
         cmd = [sys.executable, str(Path(__file__).resolve()), "--json", str(path), *ONLY_SWEEP]
         cmd += ["--populations", *map(str, populations)]
-        cmd += ["--seconds", str(args.seconds), "--repeats", str(args.repeats), *extra]
+        cmd += ["--seconds", str(args.seconds), "--repeats", str(repeats or args.repeats), *extra]
         cmd += ["--params", args.params] if args.params else []
         done = subprocess.run(cmd, check=False, env=env, capture_output=True, text=True)
         if done.returncode:
@@ -477,64 +154,12 @@ def one_device_sweep(args: argparse.Namespace, populations: list[int], gpu: bool
 
 def bench_compile(args: argparse.Namespace, population: int) -> dict[str, Any]:
     """Trace + compile seconds of the population's rollout in two fresh processes sharing a new
-    persistent compilation cache: the first compiles (cold), the second reads the cache."""
+    persistent compilation cache: the first compiles (cold), the second reads the cache. (Each also
+    runs the rollout once, unread.)"""
     with tempfile.TemporaryDirectory() as cache:
         extra = ["--cache-dir", cache, "--devices", str(args.devices)]
-        cold, cached = (sweep_subprocess(args, [population], extra)[0] for _ in range(2))
+        cold, cached = (sweep_subprocess(args, [population], extra, None, 1)[0] for _ in range(2))
     return {"population": population, "cold_s": cold["compile_s"], "cached_s": cached["compile_s"]}
-
-
-def bench_tail(config: str) -> list[dict[str, Any]]:
-    """Per GA stage of a staged config: one generation's wall time, and the share of it spent while
-    fewer than TAIL_LIVE of its rollouts are still going.
-
-    The population is the stage's, drawn around the first stage's start with the stage's
-    init_std (a later stage really starts around the previous one's best); all its rollouts
-    (candidates x start speeds) run in one compacting batch, as in the search. A first generation
-    compiles the batch shapes; the second is timed, chunk by chunk.
-    """
-    import numpy as np
-
-    from walkopt.config import load_config
-    from walkopt.model import params
-    from walkopt.opt import walking
-
-    stages = load_config(config).stage_configs()
-    x0 = np.asarray(params.to_normalized(walking.start_point(stages[0][1])))
-    rng = np.random.default_rng(SEED)
-    out = []
-    for name, cfg in stages:
-        runner = walking.batch_runner(cfg)
-        factors = np.asarray(cfg.simulation.start_speed_factors, np.float32)
-
-        def population(cfg: Any = cfg) -> np.ndarray:
-            z = rng.standard_normal((cfg.ga.population, params.DIM))
-            return np.asarray(params.to_physical(np.clip(x0 + cfg.ga.init_std * z, 0, 1)), "f4")
-
-        walking.worst_case(runner, population(), factors)
-        marks: list[tuple[float, int, int]] = []
-
-        def mark(live: int, size: int, marks: list = marks) -> None:
-            marks.append((time.perf_counter(), live, size))
-
-        start = time.perf_counter()
-        m = walking.worst_case(runner, population(), factors, mark)
-        end = time.perf_counter()
-        ends = [t for t, _, _ in marks[1:]] + [end]
-        tail = sum(e - t for (t, live, size), e in zip(marks, ends) if live < TAIL_LIVE * size)
-        out.append(
-            {
-                "stage": name,
-                "candidates": cfg.ga.population,
-                "rollouts": cfg.ga.population * len(factors),
-                "generation_s": end - start,
-                "tail_s": tail,
-                "tail_share": tail / (end - start),
-                "chunks": len(marks),
-                "walked_fraction": float(np.mean(m["walked"])),
-            }
-        )
-    return out
 
 
 def targets(doc: dict[str, Any]) -> dict[str, Any]:
@@ -658,9 +283,13 @@ def report(doc: dict[str, Any]) -> None:
             f"\ngradient of one {g['n_steps']}-step rollout: {g['grad_s']:.3g} s vs forward "
             f"{g['forward_s']:.3g} s ({g['ratio']:.2f}x); compile {g['grad_compile_s']:.1f} / "
             f"{g['forward_compile_s']:.1f} s; XLA temp {_mib(g['grad_temp_bytes'])} / "
-            f"{_mib(g['forward_temp_bytes'])} MiB; finite: {g['grad_finite']}; a batch of "
-            f"{g['batch']}: {g['batch_grad_s']:.3g} s vs {g['batch_forward_s']:.3g} s "
-            f"({g['batch_ratio']:.2f}x)"
+            f"{_mib(g['forward_temp_bytes'])} MiB; finite: {g['grad_finite']}"
+            + (
+                f"; a batch of {g['batch']}: {g['batch_grad_s']:.3g} s vs "
+                f"{g['batch_forward_s']:.3g} s ({g['batch_ratio']:.2f}x)"
+                if g["batch"]
+                else ""
+            )
         )
 
 
@@ -671,6 +300,25 @@ def _print_targets(doc: dict[str, Any]) -> None:
         value = "not measured" if t["value"] is None else f"{t['value']:.4g}"
         met = "n/a" if t["met"] is None else ("yes" if t["met"] else "no")
         print(f"| {key} | {goal} | {value} | {met} |")
+
+
+def settings(args: argparse.Namespace, gpu: bool) -> argparse.Namespace:
+    """Fill in what the command line left to the backend and to --quick (in place): populations,
+    seconds, repeats and the gradient's batch. --quick measures only what the targets read: the
+    reference population (on a GPU also the largest), native C, one rollout's gradient (no batch)
+    and the compile; it skips the one-device sweep, early termination, profile and tail."""
+    if args.quick:
+        default = POPULATIONS_QUICK_GPU if gpu else POPULATIONS_QUICK
+        args.no_device_sweep = args.skip_early = args.skip_profile = args.skip_tail = True
+    else:
+        default = POPULATIONS_GPU if gpu else POPULATIONS_CPU
+    args.populations = args.populations or list(default)
+    if args.seconds is None:
+        args.seconds = SECONDS_QUICK if args.quick else SECONDS
+    if args.repeats is None:
+        args.repeats = REPEATS_QUICK if args.quick else REPEATS
+    args.gradient_batch = 0 if args.quick else GRADIENT_BATCH
+    return args
 
 
 def main() -> None:
@@ -685,13 +333,8 @@ def main() -> None:
     if args.cache_dir:
         jax.config.update("jax_compilation_cache_dir", args.cache_dir)
     gpu = jax.default_backend() == "gpu"
-    populations = args.populations or list(
-        POPULATIONS_QUICK if args.quick else POPULATIONS_GPU if gpu else POPULATIONS_CPU
-    )
-    if args.seconds is None:
-        args.seconds = SECONDS_QUICK if args.quick else SECONDS
-    if args.repeats is None:
-        args.repeats = REPEATS_QUICK if args.quick else REPEATS
+    settings(args, gpu)
+    populations = args.populations
     p = params.load_json(args.params) if args.params else params.literature()
     s = sim.build(sim.SimConfig(time_limit=args.seconds))
     reference = REFERENCE_POPULATION if REFERENCE_POPULATION in populations else max(populations)
@@ -702,20 +345,20 @@ def main() -> None:
     if not args.skip_early:
         center = np.asarray(params.to_normalized(p))
         early = bench_early(s, center, args.early_population, args.repeats)
-    gradient = None if args.skip_grad else bench_gradient(s, p, args.repeats)
+    gradient = None
+    if not args.skip_grad:
+        gradient = bench_gradient(s, p, args.repeats, args.gradient_batch)
     profile = []
     if not args.skip_profile:
-        sizes = args.profile_populations or (
-            PROFILE_POPULATIONS_QUICK if args.quick else PROFILE_POPULATIONS
-        )
+        sizes = args.profile_populations or PROFILE_POPULATIONS
         steps = min(PROFILE_STEPS, s.cfg.n_steps)
         profile = [bench_stages(s, p, P, steps, args.repeats) for P in sizes]
     tail = [] if args.skip_tail else bench_tail(args.tail_config)
     compiled = None if args.skip_compile else bench_compile(args, reference)
     one_device: list[dict] = []
     if not args.no_device_sweep:
-        swept = [reference] if args.quick else populations
-        one_device = one_device_sweep(args, swept, gpu) if jax.device_count() > 1 else list(results)
+        many = jax.device_count() > 1
+        one_device = one_device_sweep(args, populations, gpu) if many else list(results)
 
     ref_row = next(r for r in results if r["population"] == reference)
     ratio = None if native is None else ref_row["steps_per_s"] / native["steps_per_s"]
@@ -726,6 +369,7 @@ def main() -> None:
         "dt": s.cfg.dt,
         "n_steps": s.cfg.n_steps,
         "repeats": args.repeats,
+        "quick": args.quick,
         "native_c_steps_per_s": None if native is None else native["steps_per_s"],
         "native_c": native,
         "ratio_population": reference,

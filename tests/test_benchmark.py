@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 import json
 import math
 import os
@@ -12,10 +12,17 @@ from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "rollouts.py"
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+SCRIPT = BENCHMARKS / "rollouts.py"  # the entry point; its measurements are in rollouts_*.py
 TINY = ["--populations", "1", "2", "--seconds", "0.05", "--repeats", "1", "--devices", "2"]
 N_STEPS = 100  # 0.05 s at dt = 0.5 ms
 STAGE_NAMES = ("sense", "ground", "gait", "actuate", "integrate", "account")
+
+
+def load(monkeypatch, name: str):
+    """A module of benchmarks/ (they import each other as the script's folder is on the path)."""
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    return importlib.import_module(name)
 
 
 def run_script(tmp_path: Path, *extra: str) -> tuple[dict, str]:
@@ -79,10 +86,64 @@ def test_tiny_sweep_and_native_baseline(tmp_path):
     assert f"| 2 | {doc['results'][1]['rollouts_per_s']:.4g} |" in out
 
 
-def test_profile_attribution_by_hand():
-    spec = importlib.util.spec_from_file_location("rollouts_benchmark", SCRIPT)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+def test_quick_measures_only_what_the_targets_read(monkeypatch):
+    bench = load(monkeypatch, "rollouts")
+    skipped = ("no_device_sweep", "skip_early", "skip_profile", "skip_tail")
+    measured = ("skip_native", "skip_grad", "skip_compile")
+    quick = bench.settings(bench._parser().parse_args(["--quick"]), gpu=False)
+    assert quick.populations == [256] and quick.seconds == 1.0 and quick.repeats == 3
+    assert all(getattr(quick, k) for k in skipped)
+    assert not any(getattr(quick, k) for k in measured) and quick.gradient_batch == 0
+    gpu = bench.settings(bench._parser().parse_args(["--quick"]), gpu=True)
+    assert gpu.populations == [256, 16384]
+    # the default is the full sweep, everything measured
+    full = bench.settings(bench._parser().parse_args([]), gpu=False)
+    assert full.populations == [1, 16, 64, 256, 1024, 4096] and full.seconds == 14.0
+    assert not any(getattr(full, k) for k in skipped + measured) and full.gradient_batch == 16
+    # explicit settings win over --quick's
+    mine = bench._parser().parse_args(["--quick", "--populations", "1", "--repeats", "1"])
+    assert bench.settings(mine, gpu=False).populations == [1] and mine.repeats == 1
+
+
+def test_every_cpu_target_comes_from_what_quick_measures(monkeypatch):
+    bench = load(monkeypatch, "rollouts")
+    # a --quick run's JSON, only the parts it measures: the P = 256 row, native C (the ratio),
+    # one rollout's gradient and the compile; nothing of the sweep, profile, early run or tail
+    doc = {
+        "backend": "cpu",
+        "dt": 5e-4,
+        "results": [{"population": 256, "steps_per_s": 2.8e5}],
+        "ratio_population": 256,
+        "full_to_c_ratio": 0.35,
+        "gradient": {"ratio": 12.0, "batch": None},
+        "compile": {"cold_s": 20.0, "cached_s": 5.0},
+    }
+    t = bench.targets(doc)
+    assert set(t) == set(bench.TARGETS)
+    values = {k: v["value"] for k, v in t.items()}
+    assert values == pytest.approx(
+        {
+            "rollouts_per_s_14s_P256": 2.8e5 / 28000,
+            "full_to_c_ratio": 0.35,
+            "gradient_to_forward": 12.0,
+            "compile_cold_s": 20.0,
+            "compile_cached_s": 5.0,
+            "gpu_steps_per_s": None,
+        }
+    )
+    met = {k: v["met"] for k, v in t.items()}
+    assert met == {
+        "rollouts_per_s_14s_P256": False,
+        "full_to_c_ratio": False,
+        "gradient_to_forward": False,
+        "compile_cold_s": True,
+        "compile_cached_s": True,
+        "gpu_steps_per_s": None,
+    }
+
+
+def test_profile_attribution_by_hand(monkeypatch):
+    bench = load(monkeypatch, "rollouts_profile")
     hlo = """
   %fusion.1 = f32[2]{0} fusion(%p), kind=kLoop, metadata={op_name="jit(f)/while/body/actuate/fibre/add"}
   %fusion.2 = f32[2]{0} fusion(%p), kind=kLoop, metadata={op_name="jit(f)/while/body/integrate/mjx/mul"}
@@ -115,9 +176,7 @@ def test_profile_attribution_by_hand():
 
 @pytest.mark.slow  # the splitting itself: test_problem.py, test_compaction_...
 def test_a_population_above_the_batch_limit_is_also_timed_in_one_call(monkeypatch):
-    spec = importlib.util.spec_from_file_location("rollouts_benchmark", SCRIPT)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = load(monkeypatch, "rollouts_timing")
     import jax
 
     from walkopt.model import params, sim
