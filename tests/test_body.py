@@ -172,7 +172,9 @@ def test_mjx_matches_mujoco_c(model: mujoco.MjModel) -> None:
 def test_cli_writes_loadable_model(tmp_path, capsys) -> None:
     out = tmp_path / "walker.xml"
     assert (
-        body_cli.main(["--out", str(out), "--height", "1.6", "--mass", "55", "--timestep", "2.5e-4"])
+        body_cli.main(
+            ["--out", str(out), "--height", "1.6", "--mass", "55", "--timestep", "2.5e-4"]
+        )
         == 0
     )
     assert str(out) in capsys.readouterr().out

@@ -155,7 +155,9 @@ def test_overwrite_keeps_a_users_files_in_a_real_search(tmp_path):
     (p / "data" / "x.csv").write_text("1,2\n")
     before = snapshot(p)
     cmd = [sys.executable, "-m", "walkopt.search", str(p / "config.yaml"), "--overwrite"]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    done = subprocess.run(
+        cmd, check=False, capture_output=True, text=True, timeout=300, cwd=tmp_path
+    )
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr == (
         f"walkopt.search: error: refusing to use {p}: it is not empty and walkopt did not create it"
