@@ -29,7 +29,7 @@ from pydantic import (
 )
 
 from walkopt import yaml12
-from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS, MIN_DT
+from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS, MAX_DT, MIN_DT
 
 
 def _list_as_tuple(value: Any) -> Any:
@@ -62,10 +62,10 @@ class Subject(_Section):
 class Simulation(_Section):
     """Rollout settings."""
 
-    timestep_s: float = Field(DEFAULT_DT, ge=MIN_DT, le=DEFAULT_DT)
-    """At most the default 0.5 ms: the step at which walkers were shown to keep their gait when it
-    is halved (docs/results.md); at 1 ms walkers of the earlier model fell within 3 steps. At
-    least 10 us: 2 million steps for a 20 s rollout."""
+    timestep_s: float = Field(DEFAULT_DT, ge=MIN_DT, le=MAX_DT)
+    """At most 1 ms, the largest step at which most shipped walkers keep their gait (docs/model.md,
+    integration: coarse steps for the search's early stages); at least 10 us, 2 million steps for a
+    20 s rollout."""
     gait_cycles: int = Field(10, ge=1, le=100)
     time_limit_s: float = Field(20.0, gt=0.0, le=600.0)
     hip_switch_event: Literal["max_knee_extension", "heel_strike"] = "max_knee_extension"
@@ -97,6 +97,10 @@ class GA(_Section):
     """The initial population's center: `literature`, `default` (the walking set) or a parameter
     file (`best_params.json` of an earlier run; in a config file, relative to its folder)."""
     init_std: float = Field(0.1, ge=0.0, le=1.0)
+    starts: int = Field(1, ge=1, le=1000)
+    """A stage after the first starts around the previous stage's best `starts` points (the
+    initial population's members in turn around each, the points themselves first): several cells
+    of a discovery stage's archive."""
     elite_ratio: float = Field(0.25, gt=0.0, lt=1.0)
     seed: int = Field(0, ge=0, lt=2**32)  # jax.random.key takes a uint32
 
@@ -166,6 +170,51 @@ class Refine(_Section):
     events in time (`walkopt.model.timing`); the rollouts are unchanged."""
 
 
+Descriptor = Literal["speed_m_s", "step_length_m", "coordinate_0", "coordinate_1"]
+WALKING_DESCRIPTORS = ("speed_m_s", "step_length_m")
+"""A rollout's distance over its time and over its steps: defined for fallers too."""
+
+
+class Discovery(_Section):
+    """The discovery stage (`walkopt.opt.discovery`): MAP-Elites over a grid of two gait
+    descriptors, from a population around the start; each generation mutates archive members."""
+
+    descriptors: Annotated[tuple[Descriptor, Descriptor], BeforeValidator(_list_as_tuple)] = (
+        "speed_m_s",
+        "step_length_m",
+    )
+    """`speed_m_s` (distance / time) and `step_length_m` (distance / steps) of the scored
+    rollout; `coordinate_0`, `coordinate_1` (the first two of the normalized box) for the test
+    problems."""
+    lower: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] = (0.2, 0.2)
+    upper: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] = (1.8, 1.0)
+    bins: Annotated[tuple[int, int], BeforeValidator(_list_as_tuple)] = (16, 16)
+    batch: int = Field(1024, ge=4, le=1_000_000)
+    """Candidates per generation (and in the initial population)."""
+    generations: int = Field(10, ge=1, le=1_000_000)
+    init_std: float = Field(0.1, ge=0.0, le=1.0)
+    """Std of the initial population around the start in the normalized box (the start is
+    member 0)."""
+    iso_std: float = Field(0.02, ge=0.0, le=1.0)
+    line_std: float = Field(0.2, ge=0.0, le=10.0)
+    """Iso+LineDD mutation: x_i + N(0, iso_std) + N(0, line_std) (x_j - x_i)."""
+    seed: int = Field(0, ge=0, lt=2**32)
+
+    @model_validator(mode="after")
+    def _grid(self) -> Discovery:
+        if self.descriptors[0] == self.descriptors[1]:
+            raise ValueError(f"discovery.descriptors: must differ, got {list(self.descriptors)}")
+        for i, (lo, hi, n) in enumerate(zip(self.lower, self.upper, self.bins, strict=True)):
+            if not lo < hi:
+                raise ValueError(
+                    f"discovery.lower: must be below discovery.upper, got {lo} >= {hi} for "
+                    f"{self.descriptors[i]}"
+                )
+            if not 1 <= n <= 1000:
+                raise ValueError(f"discovery.bins: each must be in 1..1000, got {n}")
+        return self
+
+
 class Pick(_Section):
     """The final pick (`walkopt.opt.pick`): up to `candidates` of the best results of the last GA
     stage and the refinement are re-run alone, cheapest first; the first that walks (and, with
@@ -197,7 +246,7 @@ class Devices(_Section):
     count: int = Field(0, ge=0, le=1024)
 
 
-STAGE_SECTIONS = ("simulation", "cost", "ga")  # what a stage of a staged search may change
+STAGE_SECTIONS = ("simulation", "cost", "ga", "discovery")  # what a stage may change
 RESERVED_STAGE_NAMES = ("refine", "done")  # the refinement's and the checkpoint's own names
 RESTART_SUFFIX = re.compile(r"_r[0-9]+$")  # the stages of restart N are named <stage>_rN
 _STAGE = "stage"  # validation context of one stage's merged settings
@@ -212,9 +261,12 @@ class SearchStage(_Section):
     """
 
     name: str = Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=32)
+    kind: Literal["ga", "discovery"] = "ga"
+    """`ga`: an evosax GA (`ga`); `discovery`: MAP-Elites (`discovery`)."""
     simulation: dict[str, Any] = {}
     cost: dict[str, Any] = {}
     ga: dict[str, Any] = {}
+    discovery: dict[str, Any] = {}
 
 
 class Config(_Section):
@@ -229,6 +281,7 @@ class Config(_Section):
         (), max_length=16
     )
     """Empty: one GA stage with the top-level settings; else these GA stages in order."""
+    discovery: Discovery = Discovery()
     refine: Refine = Refine()
     pick: Pick = Pick()
     output: Output = Output()
@@ -260,6 +313,15 @@ class Config(_Section):
                     f"stages.{i}.ga.start: only the first stage takes a start; later stages "
                     "start from the previous stage's result"
                 )
+        for i, (_, c) in enumerate(stages):
+            walking = set(c.discovery.descriptors) <= set(WALKING_DESCRIPTORS)
+            if self.stage_kind(i) == "discovery" and walking != (self.problem == "walking"):
+                where = f"stages.{i}.discovery.descriptors" if self.stages else "descriptors"
+                raise ValueError(
+                    f"{where}: {list(c.discovery.descriptors)} do not describe the "
+                    f"{self.problem} problem (walking: {', '.join(WALKING_DESCRIPTORS)}; test "
+                    "problems: coordinate_0, coordinate_1)"
+                )
         last = stages[-1][1]  # = self.last_stage(), without merging the stages again
         if self.refine.top_k > last.ga.population:
             raise ValueError(
@@ -267,6 +329,10 @@ class Config(_Section):
                 f"({last.ga.population}), got {self.refine.top_k}"
             )
         return self
+
+    def stage_kind(self, i: int) -> str:
+        """`ga` or `discovery`: the kind of GA stage i (`ga` when there are no stages)."""
+        return self.stages[i].kind if self.stages else "ga"
 
     def last_stage(self) -> Config:
         """The settings of the last GA stage: those the search's result was scored and picked

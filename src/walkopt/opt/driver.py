@@ -29,10 +29,10 @@ import numpy as np
 from walkopt import io as files
 from walkopt.config import Config
 from walkopt.model import params
-from walkopt.opt import checkpoint, display, pick, runs
+from walkopt.opt import checkpoint, discovery, display, pick, runs
 from walkopt.opt.objective import Objective
 from walkopt.opt.runs import RunError
-from walkopt.opt.stages import GAStage, RefineStage, Stage, stages
+from walkopt.opt.stages import SEARCH_STAGES, DiscoveryStage, RefineStage, Stage, stages
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,7 +184,7 @@ def _search(
         for i, stage in enumerate(plan):
             if i >= len(states):
                 j = stage.start_from
-                start = [] if j is None else plan[j].result(states[j], k)
+                start = [] if j is None else plan[j].result(states[j], max(k, stage.cfg.ga.starts))
                 states.append(stage.init(objectives[i], start))
                 books.evaluations += stage.init_evaluations
                 books.save(stage.name, plan, states, picks)
@@ -204,7 +204,11 @@ def _search(
                     books.history.append(row)
                     books.save(stage.name, plan, states, picks)
                     display.show_row(
-                        bar, task, stage.progress(states[i])[0], row, isinstance(stage, GAStage)
+                        bar,
+                        task,
+                        stage.progress(states[i])[0],
+                        row,
+                        isinstance(stage, SEARCH_STAGES),
                     )
                 if not complete:
                     break
@@ -253,7 +257,7 @@ def _results(
     """The results of one run of the stages, all scored on one objective: those of its last GA
     stage that has a state and of the stages after it (the refinement)."""
     ran = [(s, x) for s, x in zip(plan, states) if s.attempt == attempt]
-    last = max(j for j, (s, _) in enumerate(ran) if isinstance(s, GAStage))
+    last = max(j for j, (s, _) in enumerate(ran) if isinstance(s, SEARCH_STAGES))
     return [c for s, x in ran[last:] for c in s.result(x, k)]
 
 
@@ -280,6 +284,20 @@ def _chosen(picks: list[pick.Pick]) -> pick.Pick:
     )
 
 
+def _map_rows(stage: DiscoveryStage, state: Any, dim: int) -> list[dict]:
+    """A discovery stage's archive as map.csv rows; the walking model's points as its named
+    physical parameters."""
+    rows = discovery.table(state, stage.cfg)
+    if dim != params.DIM:
+        return rows
+    for row in rows:
+        x = np.asarray([row.pop(f"x{i}") for i in range(dim)], np.float32)
+        row.update(
+            zip(params.NAMES, np.asarray(params.to_physical(x), float).tolist(), strict=True)
+        )
+    return rows
+
+
 def _finish(
     cfg: Config,
     objective: Objective,
@@ -293,7 +311,7 @@ def _finish(
     the best point of the latest stages); when complete, also the result's trace and metrics."""
     ran = list(zip(plan, states))
     by_stage = {s.name: s.summary(x) for s, x in ran}
-    ga_ran = [s for s, _ in ran if isinstance(s, GAStage)]
+    ga_ran = [s for s, _ in ran if isinstance(s, SEARCH_STAGES)]
     last = by_stage[ga_ran[-1].name]
     refined = [by_stage[s.name] for s, _ in ran if isinstance(s, RefineStage)]
     summary: dict[str, Any] = {
@@ -316,6 +334,9 @@ def _finish(
     if not books.writer:
         return summary
     run_dir = books.path
+    mapped = [(s, x) for s, x in ran if isinstance(s, DiscoveryStage)]
+    if mapped:
+        runs.write_map(run_dir / "map.csv", _map_rows(*mapped[-1], objective.dim))
 
     def take(c: pick.Candidate, **extra: Any) -> None:
         """Make c the run's result: its summary fields and, for the walking model, best_params.json."""

@@ -133,12 +133,21 @@ def _assemble(key: jax.Array, cfg: GA, x: jax.Array, cost: jax.Array, dim: int) 
     return place_replicated(_strong(state))
 
 
-def init(key: jax.Array, objective: Objective, cfg: GA) -> GAState:
-    """Evaluate an initial population around objective.x0 (x0 itself is member 0)."""
+def init(
+    key: jax.Array, objective: Objective, cfg: GA, centers: np.ndarray | None = None
+) -> GAState:
+    """Evaluate an initial population around objective.x0 (x0 itself is member 0), or around
+    each of `centers` [m, dim] in turn (member i around center i mod m; members 0..m-1 the
+    centers themselves)."""
     key, k_pop = jax.random.split(key)
-    x0 = jnp.asarray(objective.x0, jnp.float32)
+    if centers is None:
+        centers = np.asarray(objective.x0, np.float32)[None]
+    m = min(len(centers), cfg.population)
+    around = jnp.asarray(
+        np.resize(np.asarray(centers[:m], np.float32), (cfg.population, objective.dim))
+    )
     noise = cfg.init_std * jax.random.normal(k_pop, (cfg.population, objective.dim))
-    x = jnp.clip(x0 + noise, 0.0, 1.0).at[0].set(x0)
+    x = jnp.clip(around + noise, 0.0, 1.0).at[:m].set(around[:m])
     cost = sanitize(objective.evaluate(x)["cost"])
     return _assemble(key, cfg, x, cost, objective.dim)
 

@@ -27,6 +27,7 @@ ARTIFACTS = (
     "trace.npz",
     "summary.json",
     "checkpoint.pkl",
+    "map.csv",
 )
 """The files of a run; the manifest (`walkopt.manifest`) lists them when the run begins."""
 PREVIOUS = ".walkopt-previous"  # an overwritten run's files, until the new run's first checkpoint
@@ -40,6 +41,9 @@ HISTORY_COLUMNS = (
     "followed_value",
     "grad_norm",
     "accepted",
+    "cells",
+    "walker_cells",
+    "improved_cells",
     "rollouts_per_s",
     "wall_s",
 )
@@ -53,6 +57,15 @@ def write_history(path: Path, rows: list[dict]) -> None:
     """Write history.csv atomically; missing columns are left empty."""
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=HISTORY_COLUMNS, extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(rows)
+    files.write_text(path, buffer.getvalue())
+
+
+def write_map(path: Path, rows: list[dict]) -> None:
+    """Write map.csv (a discovery stage's archive, `discovery.table`) atomically."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]) if rows else ["cell"])
     writer.writeheader()
     writer.writerows(rows)
     files.write_text(path, buffer.getvalue())

@@ -1,4 +1,5 @@
-"""The search's stages behind one protocol: `init`, `step`, `done`, `result`, checkpoint both ways.
+"""The search's stages behind one protocol: `init`, `step`, `done`, `result`, checkpoint both ways:
+GA stages, discovery (MAP-Elites) stages and the gradient refinement.
 
 A stage owns its state (a pytree or a small host record), returned from every call and never kept
 in the stage object. `step` advances it by one unit of work (a GA generation, a refinement
@@ -15,7 +16,7 @@ import jax
 import numpy as np
 
 from walkopt.config import Config
-from walkopt.opt import convergence, ga, refine
+from walkopt.opt import convergence, discovery, ga, refine
 from walkopt.opt.objective import Objective
 from walkopt.opt.pick import Candidate
 
@@ -65,9 +66,10 @@ class GAStage:
         key = jax.random.PRNGKey(self.cfg.ga.seed)
         if self.index:
             key = jax.random.fold_in(key, self.index)
+        centers = None
         if start:
-            objective = dataclasses.replace(objective, x0=np.asarray(start[0].x, np.float32))
-        return jax.block_until_ready(ga.init(key, objective, self.cfg.ga))
+            centers = np.stack([np.asarray(c.x, np.float32) for c in start[: self.cfg.ga.starts]])
+        return jax.block_until_ready(ga.init(key, objective, self.cfg.ga, centers))
 
     def step(self, objective: Objective, state: ga.GAState) -> tuple[ga.GAState, dict]:
         """One generation; its history row."""
@@ -113,6 +115,70 @@ class GAStage:
 
     def from_numpy(self, doc: list[np.ndarray], dim: int) -> ga.GAState:
         return ga.from_numpy(doc, dim, self.cfg.ga)
+
+
+@dataclasses.dataclass(frozen=True)
+class DiscoveryStage:
+    """MAP-Elites (`walkopt.opt.discovery`) for a fixed number of generations, from a population
+    around the previous stage's best point (the objective's start point in the first stage)."""
+
+    cfg: Config
+    name: str = "discovery"
+    index: int = 0
+    attempt: int = 0
+    start_from: int | None = None
+
+    @property
+    def description(self) -> str:
+        return f"{self.name} (MAP-Elites)"
+
+    @property
+    def init_evaluations(self) -> int:
+        return self.cfg.discovery.batch
+
+    def init(self, objective: Objective, start: list[Candidate]) -> discovery.DiscoveryState:
+        x0 = np.asarray(start[0].x if start else objective.x0, np.float32)
+        return discovery.init(objective, self.cfg, x0)
+
+    def step(
+        self, objective: Objective, state: discovery.DiscoveryState
+    ) -> tuple[discovery.DiscoveryState, dict]:
+        state, row = discovery.generation(objective, self.cfg, state)
+        batch = self.cfg.discovery.batch
+        row = {"stage": self.name, "iteration": state.generation, **row}
+        return state, {**row, "rollouts": batch, "evaluations": batch}
+
+    def done(self, state: discovery.DiscoveryState) -> bool:
+        return state.generation >= self.cfg.discovery.generations
+
+    def progress(self, state: discovery.DiscoveryState) -> tuple[int, int]:
+        return state.generation, self.cfg.discovery.generations
+
+    def result(self, state: discovery.DiscoveryState, k: int) -> list[Candidate]:
+        return discovery.result(state, k, self.name)
+
+    def summary(self, state: discovery.DiscoveryState) -> dict:
+        a = state.archive
+        return {
+            "stage": self.name,
+            "algorithm": "MAP-Elites",
+            "generations": state.generation,
+            "best_cost": float(a.cost[a.filled].min()),
+            "cells": int(a.filled.size),
+            "walker_cells": int(a.walked.sum()),
+            "timestep_s": float(self.cfg.simulation.timestep_s),
+        }
+
+    def to_numpy(self, state: discovery.DiscoveryState) -> dict:
+        return discovery.to_doc(state)
+
+    def from_numpy(self, doc: dict, dim: int) -> discovery.DiscoveryState:
+        return discovery.from_doc(doc, self.cfg, dim)
+
+
+SEARCH_STAGES = (GAStage, DiscoveryStage)
+"""The stages that search a population (their results go to the pick; the display shows the
+fraction walking)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -227,13 +293,14 @@ def stages(cfg: Config) -> tuple[Stage, ...]:
     <stage>_rN, <refine>_rN), around the same start and with the same key as the first time."""
     configs = cfg.stage_configs()
     n = len(configs)
+    kind = [{"ga": GAStage, "discovery": DiscoveryStage}[cfg.stage_kind(i)] for i in range(n)]
     plan: list[Stage] = [
-        GAStage(c, name, i, 0, i - 1 if i else None) for i, (name, c) in enumerate(configs)
+        kind[i](c, name, i, 0, i - 1 if i else None) for i, (name, c) in enumerate(configs)
     ]
     plan.append(RefineStage(configs[-1][1], "refine", 0, n - 1))
     name, last = configs[-1]
     for attempt in range(1, cfg.pick.restarts + 1):
         c = convergence.half_timestep(last, attempt)
-        plan.append(GAStage(c, f"{name}_r{attempt}", n - 1, attempt, n - 2 if n > 1 else None))
+        plan.append(kind[-1](c, f"{name}_r{attempt}", n - 1, attempt, n - 2 if n > 1 else None))
         plan.append(RefineStage(c, f"refine_r{attempt}", attempt, len(plan) - 1))
     return tuple(plan)

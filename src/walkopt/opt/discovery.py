@@ -1,0 +1,135 @@
+"""The discovery stage: MAP-Elites (`opt/archive.py`) over two gait descriptors, so that the search
+keeps gaits of every speed and step length alive instead of polishing one island.
+
+It starts from a population of `discovery.batch` candidates around the start point; each
+generation asks `batch` Iso+LineDD mutations of archive members, scores them with the stage's
+objective (fallers are cheap: a rollout stops at the fall) and keeps the cheapest per cell. Its
+result is the archive's cheapest cells, which the next stage starts around (`ga.starts`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from walkopt.config import Config
+from walkopt.opt import archive
+from walkopt.opt.objective import Objective, sanitize
+from walkopt.opt.pick import Candidate
+
+Metrics = dict[str, np.ndarray]
+DESCRIPTORS: dict[str, Callable[[np.ndarray, Metrics], np.ndarray]] = {
+    "speed_m_s": lambda x, m: m["distance_m"] / m["sim_time_s"],
+    "step_length_m": lambda x, m: m["distance_m"] / np.maximum(m["steps"], 1),
+    "coordinate_0": lambda x, m: x[:, 0],
+    "coordinate_1": lambda x, m: x[:, 1],
+}
+"""Each descriptor of a batch x [P, dim] from its metrics: the scored rollout's distance over its
+time and over its steps (a faller's too), or a test problem's first coordinates."""
+
+
+@dataclasses.dataclass(frozen=True)
+class DiscoveryState:
+    """The archive (its `extra`: each member's c_mt) after `generation` generations (0: the
+    initial population)."""
+
+    archive: archive.Archive
+    generation: int
+
+
+def grid(cfg: Config) -> archive.Grid:
+    """The archive's grid of the stage's settings."""
+    d = cfg.discovery
+    return archive.Grid(tuple(d.lower), tuple(d.upper), tuple(d.bins))
+
+
+def _score(objective: Objective, x: np.ndarray, cfg: Config) -> tuple[np.ndarray, ...]:
+    """Cost, descriptors [P, 2], walked and c_mt (NaN for a faller or a test problem)."""
+    m = {k: np.asarray(v) for k, v in objective.evaluate(x).items()}
+    cost = np.asarray(sanitize(m["cost"]), np.float64)
+    desc = np.stack([DESCRIPTORS[name](x, m) for name in cfg.discovery.descriptors], axis=1)
+    walked = np.asarray(m["walked"], bool) & np.isfinite(m["cost"])
+    c_mt = np.where(walked, m.get("cost_of_transport", np.full(len(x), np.nan)), np.nan)
+    return cost, desc.astype(np.float64), walked, c_mt.astype(np.float64)
+
+
+def _insert(
+    state: DiscoveryState, cfg: Config, x: np.ndarray, scored: tuple[np.ndarray, ...], gen: int
+) -> tuple[DiscoveryState, int]:
+    """The state after placing a scored batch; how many cells changed."""
+    new, changed = archive.insert(state.archive, grid(cfg), x, *scored)
+    return DiscoveryState(new, gen), changed
+
+
+def init(objective: Objective, cfg: Config, x0: np.ndarray) -> DiscoveryState:
+    """Evaluate `discovery.batch` candidates around x0 (x0 itself first) into an empty archive."""
+    d = cfg.discovery
+    rng = np.random.default_rng([d.seed, 0])
+    noise = rng.normal(0.0, d.init_std, (d.batch, objective.dim))
+    x = np.clip(np.asarray(x0, np.float64) + noise, 0.0, 1.0).astype(np.float32)
+    x[0] = x0
+    state = DiscoveryState(archive.empty(grid(cfg), objective.dim, 2), 0)
+    return _insert(state, cfg, x, _score(objective, x, cfg), 0)[0]
+
+
+def generation(
+    objective: Objective, cfg: Config, state: DiscoveryState
+) -> tuple[DiscoveryState, dict]:
+    """One generation: ask, score, insert; its history row."""
+    d = cfg.discovery
+    gen = state.generation + 1
+    rng = np.random.default_rng([d.seed, gen])
+    x = archive.ask(rng, state.archive, d.batch, d.iso_std, d.line_std)
+    scored = _score(objective, x, cfg)
+    state, changed = _insert(state, cfg, x, scored, gen)
+    cost, _, walked, _ = scored
+    a = state.archive
+    row = {
+        "best_cost": float(a.cost[a.filled].min()),
+        "median_cost": float(np.median(cost)),
+        "frac_walked": float(walked.mean()),
+        "cost": float(cost.min()),
+        "cells": int(a.filled.size),
+        "walker_cells": int(a.walked.sum()),
+        "improved_cells": changed,
+    }
+    return state, row
+
+
+def result(state: DiscoveryState, k: int, name: str) -> list[Candidate]:
+    """The k cheapest cells' members, cheapest first, labelled NAME-1, NAME-2, ..."""
+    a = state.archive
+    return [
+        Candidate(f"{name}-{i + 1}", a.x[c].copy(), float(a.cost[c]))
+        for i, c in enumerate(archive.best(a, k))
+    ]
+
+
+def to_doc(state: DiscoveryState) -> dict:
+    return {"archive": state.archive.to_doc(), "generation": state.generation}
+
+
+def from_doc(doc: dict, cfg: Config, dim: int) -> DiscoveryState:
+    """Inverse of `to_doc`; raises ValueError if it does not fit the settings."""
+    return DiscoveryState(
+        archive.Archive.from_doc(doc["archive"], grid(cfg), dim), int(doc["generation"])
+    )
+
+
+def table(state: DiscoveryState, cfg: Config) -> list[dict]:
+    """The archive as rows (map.csv): cell, its center, the member's descriptors, cost, c_mt,
+    walked and normalized point, cheapest first."""
+    a = state.archive
+    names = cfg.discovery.descriptors
+    centers = grid(cfg).centers()
+    rows = []
+    for c in archive.best(a, a.filled.size):
+        row = {"cell": int(c)}
+        row.update({f"cell_{n}": float(v) for n, v in zip(names, centers[c], strict=True)})
+        row.update({n: float(v) for n, v in zip(names, a.desc[c], strict=True)})
+        row.update(cost=float(a.cost[c]), c_mt=float(a.extra[c]), walked=bool(a.walked[c]))
+        row.update({f"x{i}": float(v) for i, v in enumerate(a.x[c])})
+        rows.append(row)
+    return rows

@@ -1,0 +1,170 @@
+"""The discovery stage: the MAP-Elites archive by hand, the stage on a known problem, and a
+discovery stage run, stopped and resumed to the identical archive."""
+
+from __future__ import annotations
+
+import csv
+import json
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from walkopt import search
+from walkopt.config import ConfigError, parse_config
+from walkopt.opt import archive, discovery, driver, synthetic
+from walkopt.opt.problems import make_objective
+
+GRID = archive.Grid((0.0, 0.0), (1.0, 2.0), (2, 4))
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _compilation_cache(tmp_path_factory):
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("WALKOPT_CACHE_DIR", str(tmp_path_factory.mktemp("jax-cache")))
+        yield
+
+
+def test_cells_by_hand():
+    desc = np.array([[0.1, 0.1], [0.9, 1.9], [0.5, 0.5], [-3.0, 9.0], [np.nan, 0.1]])
+    # bins: d0 in [0, 0.5) -> 0, [0.5, 1) -> 1; d1 in steps of 0.5; out of range -> the edge
+    assert GRID.index(desc).tolist() == [0, 7, 5, 3, -1]
+    np.testing.assert_allclose(GRID.centers()[5], [0.75, 0.75])
+
+
+def test_insert_keeps_the_cheapest_per_cell():
+    a = archive.empty(GRID, dim=3, descriptors=2)
+    x = np.arange(12, dtype=np.float32).reshape(4, 3)
+    desc = np.array([[0.1, 0.1], [0.2, 0.2], [0.9, 1.9], [0.3, 0.3]])
+    cost = np.array([5.0, 3.0, 1.0, np.nan])  # two in cell 0 (3 wins), a NaN dropped
+    walked = np.array([False, True, True, True])
+    a, changed = archive.insert(a, GRID, x, cost, desc, walked, np.array([0.1, 0.2, 0.3, 0.4]))
+    assert changed == 2 and a.filled.tolist() == [0, 7]
+    np.testing.assert_array_equal(a.x[0], x[1])
+    assert a.cost[0] == 3.0 and a.walked[0] and a.extra[0] == 0.2
+    again, changed = archive.insert(
+        a, GRID, x[:1], np.array([3.0]), desc[:1], walked[:1], np.array([9.0])
+    )
+    assert changed == 0 and again.extra[0] == 0.2  # a tie keeps the member
+    assert a.cost[0] == 3.0  # the archive given is unchanged (a new one is returned)
+    better, _ = archive.insert(a, GRID, x[:1], np.array([2.0]), desc[:1], walked[:1], [7.0])
+    assert better.cost[0] == 2.0 and a.cost[0] == 3.0
+    assert [int(c) for c in archive.best(better, 5)] == [7, 0]
+
+
+def test_ask_mutates_members_along_iso_and_line_directions():
+    a = archive.empty(GRID, dim=2, descriptors=2)
+    pts = np.array([[0.2, 0.2], [0.6, 0.8]], np.float32)
+    desc = np.array([[0.1, 0.1], [0.9, 1.9]])
+    a, _ = archive.insert(a, GRID, pts, np.ones(2), desc, np.ones(2, bool), np.ones(2))
+    rng = np.random.default_rng(0)
+    same = archive.ask(rng, a, 50, iso_std=0.0, line_std=0.0)
+    assert {tuple(p) for p in same.tolist()} <= {tuple(p) for p in pts.tolist()}
+    line = archive.ask(rng, a, 500, iso_std=0.0, line_std=0.5)
+    # every point lies on the line through the two members (or is one of them)
+    d = pts[1] - pts[0]
+    cross = (line[:, 0] - pts[0, 0]) * d[1] - (line[:, 1] - pts[0, 1]) * d[0]
+    inside = (line > 0.0).all(1) & (line < 1.0).all(1)
+    assert np.abs(cross[inside]).max() < 1e-5 and line.min() >= 0.0 and line.max() <= 1.0
+
+
+def sphere_config(out: Path, generations: int = 8) -> dict:
+    return {
+        "problem": "sphere",
+        "stages": [
+            {
+                "name": "map",
+                "kind": "discovery",
+                "discovery": {
+                    "descriptors": ["coordinate_0", "coordinate_1"],
+                    "lower": [0, 0],
+                    "upper": [1, 1],
+                    "bins": [5, 5],
+                    "batch": 64,
+                    "generations": generations,
+                    "init_std": 0.05,
+                    "iso_std": 0.1,
+                },
+            },
+            {"name": "ga", "ga": {"generations": 3, "population": 16, "starts": 4}},
+        ],
+        "refine": {"method": "none"},
+        "output": {"dir": str(out)},
+        "devices": {"count": 1},
+    }
+
+
+def test_discovery_spreads_over_the_map_and_finds_the_minimum():
+    """Sphere (minimum 0 at 0.3) from a start in one corner's cell: the archive fills the whole
+    5 x 5 grid of the first two coordinates, and its best cell costs under 15 % of the start's."""
+    cfg = parse_config(sphere_config(Path("unused"), 30)).stage_configs()[0][1]
+    objective = synthetic.sphere()
+    state = discovery.init(objective, cfg, np.full(19, 0.05, np.float32))
+    first = state.archive.filled.size
+    costs = []
+    for _ in range(30):
+        state, row = discovery.generation(objective, cfg, state)
+        costs.append(row["best_cost"])
+    assert first <= 4 and state.archive.filled.size == 25
+    assert costs == sorted(costs, reverse=True)  # an elitist archive never loses its best
+    assert costs[-1] < 0.15 * float(objective.evaluate(np.full((1, 19), 0.05))["cost"][0])
+
+
+def test_a_discovery_run_resumes_to_the_identical_archive(tmp_path):
+    straight = tmp_path / "straight"
+    cfg = parse_config(sphere_config(straight))
+    out = driver.search(cfg, make_objective, False, True, lambda: False)
+    assert out.complete
+    calls = {"n": 0}
+
+    def stop_after_three() -> bool:
+        calls["n"] += 1
+        return calls["n"] > 3
+
+    stopped = tmp_path / "stopped"
+    cfg2 = parse_config(sphere_config(stopped))
+    assert not driver.search(cfg2, make_objective, False, True, stop_after_three).complete
+    doc = pickle.loads((stopped / "checkpoint.pkl").read_bytes())
+    assert "map" in json.dumps(doc["stage"])  # stopped inside the discovery stage
+    assert driver.search(cfg2, make_objective, True, True, lambda: False).complete
+    rows = [list(csv.reader((d / "map.csv").open())) for d in (straight, stopped)]
+    assert rows[0] == rows[1] and len(rows[0]) == 26  # header and 25 cells, bit for bit
+    history = [list(csv.DictReader((d / "history.csv").open())) for d in (straight, stopped)]
+    drop = ("rollouts_per_s", "wall_s")
+    assert [{k: v for k, v in r.items() if k not in drop} for r in history[0]] == [
+        {k: v for k, v in r.items() if k not in drop} for r in history[1]
+    ]
+    summary = json.loads((straight / "summary.json").read_text())
+    assert summary["stages"][0]["algorithm"] == "MAP-Elites"
+    assert summary["stages"][0]["cells"] == 25
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"descriptors": ["speed_m_s", "speed_m_s"]}, "discovery.descriptors: must differ"),
+        ({"descriptors": ["speed", "step_length_m"]}, "discovery.descriptors.0: must be"),
+        ({"bins": [0, 4]}, "discovery.bins: each must be in 1..1000, got 0"),
+        ({"bins": [4]}, "discovery.bins"),
+        ({"lower": [1.0, 0.2], "upper": [0.5, 1.0]}, "discovery.lower: must be below"),
+        ({"batch": 2}, "discovery.batch: must be >= 4, got 2"),
+        ({"iso_std": -1}, "discovery.iso_std: must be >= 0.0"),
+        ({"emitters": 3}, "discovery.emitters: unknown key"),
+    ],
+)
+def test_bad_discovery_settings_are_one_line_errors(tmp_path, capsys, change, message):
+    doc = {"stages": [{"name": "map", "kind": "discovery", "discovery": change}]}
+    with pytest.raises(ConfigError, match=message) as info:
+        parse_config(doc)
+    assert "\n" not in str(info.value)
+    path = tmp_path / "c.yaml"
+    path.write_text(json.dumps(doc))  # JSON is YAML
+    assert search.main([str(path), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message.split(":")[0] in err
+
+
+def test_descriptors_must_fit_the_problem():
+    with pytest.raises(ConfigError, match="do not describe the sphere problem"):
+        parse_config({"problem": "sphere", "stages": [{"name": "d", "kind": "discovery"}]})
