@@ -194,7 +194,7 @@ def test_cli_writes_loadable_model(tmp_path, capsys) -> None:
         (["--mass", "abc"], "--mass: not a number: 'abc'"),
         (["--mass", "1e308"], "--mass: must be <= 200.0, got 1e+308"),
         (["--timestep", "0"], "--timestep: must be >= 1e-05, got 0.0"),
-        (["--timestep", "0.001"], "--timestep: must be <= 0.0005, got 0.001"),
+        (["--timestep", "0.002"], "--timestep: must be <= 0.001, got 0.002"),
     ],
 )
 def test_cli_holds_values_to_the_configs_bounds(tmp_path, capsys, bad: list[str], why) -> None:

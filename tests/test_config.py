@@ -171,8 +171,8 @@ BAD = [
     ("ga:\n  population: true\n", "ga.population: expected an integer, got True"),
     ("ga:\n  population: 16.5\n", "ga.population: expected an integer, got 16.5"),
     ("ga:\n  population: 2\n", "ga.population: must be >= 4, got 2"),
-    ("simulation:\n  timestep_s: 0.01\n", "simulation.timestep_s: must be <= 0.0005, got 0.01"),
-    ("simulation:\n  timestep_s: 0.001\n", "simulation.timestep_s: must be <= 0.0005, got 0.001"),
+    ("simulation:\n  timestep_s: 0.01\n", "simulation.timestep_s: must be <= 0.001, got 0.01"),
+    ("simulation:\n  timestep_s: 0.0015\n", "simulation.timestep_s: must be <= 0.001, got 0.0015"),
     ("simulation:\n  timestep_s: 0\n", "simulation.timestep_s: must be >= 1e-05, got 0"),
     ("simulation:\n  timestep_s: 1e-30\n", "simulation.timestep_s: must be >= 1e-05, got 1e-30"),
     ("subject:\n  height_m: .nan\n", "subject.height_m: Input should be a finite number"),
@@ -228,7 +228,7 @@ BAD = [
     ),
     (
         "stages:\n  - name: a\n    simulation:\n      timestep_s: 1\n",
-        "stages.0.simulation.timestep_s: must be <= 0.0005, got 1",
+        "stages.0.simulation.timestep_s: must be <= 0.001, got 1",
     ),
     (
         "stages:\n  - name: a\n  - name: b\n    ga:\n      start: default\n",

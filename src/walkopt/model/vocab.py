@@ -10,6 +10,7 @@ DEFAULT_HEIGHT = 1.87  # m, Endo & Herr's subject
 DEFAULT_MASS = 81.9  # kg, Endo & Herr's subject
 DEFAULT_DT = 0.0005  # s, integration time step (see docs/model.md, integration)
 MIN_DT = 1e-5  # s, the smallest time step a config may set
+MAX_DT = 1e-3  # s, the largest (docs/model.md, integration: the time-step sweep)
 
 UNITS = ("HFL", "HEX", "KHA", "KHP", "KEX", "KFL", "AKP", "SOL", "ADF")  # all nine per leg
 MUSCLES = ("SOL", "HFL", "HEX")  # order of the per-leg muscle arrays (activation, ce_power)
