@@ -226,7 +226,7 @@ def test_tiny_full_run(tmp_path):
     assert prof["walker_step_us"] == pytest.approx(prof["step_us"] / 2)
     assert prof["hlo_ops_per_step"] > 100
     # the tail: one generation per stage of the smoke job, the tail a part of it
-    assert [t["stage"] for t in doc["tail"]] == ["walk", "speed"]
+    assert [t["stage"] for t in doc["tail"]] == ["discover", "speed"]
     for t in doc["tail"]:
         assert 0.0 <= t["tail_s"] <= t["generation_s"]
         assert t["tail_share"] == pytest.approx(t["tail_s"] / t["generation_s"])

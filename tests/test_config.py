@@ -50,7 +50,8 @@ def test_default_yaml_is_the_staged_search():
 def test_shipped_configs_load():
     smoke = load_config(ROOT / "configs" / "smoke.yaml")
     assert (smoke.problem, smoke.ga.population, smoke.ga.generations) == ("walking", 8, 2)
-    assert [name for name, _ in smoke.stage_configs()] == ["walk", "speed"]
+    assert [name for name, _ in smoke.stage_configs()] == ["discover", "speed"]
+    assert [smoke.stage_kind(i) for i in range(2)] == ["discovery", "ga"]
     assert (smoke.refine.iterations, smoke.simulation.time_limit_s) == (2, 3.0)
     assert smoke.simulation.gait_cycles == 1
     sphere = load_config(ROOT / "configs" / "sphere.yaml")

@@ -16,7 +16,9 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_smoke_config_runs_end_to_end(tmp_path, capsys):
     out = tmp_path / "smoke"
     assert search.main([str(ROOT / "configs" / "smoke.yaml"), "--out", str(out), "--quiet"]) == 0
-    for name in ("config.yaml", "best_params.json", "history.csv", "trace.npz", "summary.json"):
+    for name in (
+        "config.yaml", "best_params.json", "history.csv", "trace.npz", "summary.json", "map.csv"
+    ):  # fmt: skip
         assert (out / name).is_file(), name
     summary = json.loads((out / "summary.json").read_text())
     for key in ("cost", "distance_m", "steps", "gait_cycles", "ga_best_cost", "refined_cost"):
@@ -28,9 +30,13 @@ def test_smoke_config_runs_end_to_end(tmp_path, capsys):
     best = params.load_json(out / "best_params.json")
     assert best.shape == (19,) and np.isfinite(best).all()
     rows = list(csv.DictReader((out / "history.csv").open()))
-    assert [r["stage"] for r in rows[:3]] == ["walk", "walk", "speed"]
+    assert [r["stage"] for r in rows[:3]] == ["discover", "discover", "speed"]
+    assert all(int(r["cells"]) >= 1 for r in rows[:2])
     assert all(r["stage"].startswith("refine") for r in rows[3:]) and len(rows) == 5
-    assert [s["stage"] for s in summary["stages"]] == ["walk", "speed", "refine"]
+    assert [s["stage"] for s in summary["stages"]] == ["discover", "speed", "refine"]
+    cells = list(csv.DictReader((out / "map.csv").open()))
+    assert len(cells) == summary["stages"][0]["cells"] >= 1
+    assert set(params.NAMES) <= set(cells[0]) and {"speed_m_s", "step_length_m"} <= set(cells[0])
     assert summary["generations"] == 3
     # the final pick chooses among the last GA stage's and the refinement's results only
     assert summary["best_from"].split("-")[0] in ("speed", "refine")
