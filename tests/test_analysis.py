@@ -215,7 +215,7 @@ def test_load_trace_errors_name_the_problem(tmp_path):
     with pytest.raises(TraceError, match="grf"):
         trace_format.load(tmp_path / "partial.npz")
     (tmp_path / "bad.npz").write_bytes(b"not a zip archive")
-    with pytest.raises(TraceError, match="cannot read"):
+    with pytest.raises(TraceError, match="bad.npz is not a walkopt trace file"):
         trace_format.load(tmp_path / "bad.npz")
     np.savez(tmp_path / "ok.npz", **regular_trace())
     assert set(trace_format.load(tmp_path / "ok.npz")) == set(TRACE_KEYS)

@@ -29,6 +29,13 @@ def recorded() -> dict[str, np.ndarray]:
     return trace.arrays(s.cfg, out, EVERY)
 
 
+def write_opensim(recorded: dict[str, np.ndarray], folder: Path) -> tuple[Path, Path]:
+    """motion.mot and grf.sto of a trace, written into `folder`."""
+    for name, text in export.opensim_files(recorded).items():
+        (folder / name).write_text(text)
+    return folder / export.MOTION, folder / export.FORCES
+
+
 def read_storage(path: Path) -> tuple[dict[str, str], list[str], np.ndarray]:
     """(header fields, column names, table) of an OpenSim Storage file, by hand."""
     lines = path.read_text().splitlines()
@@ -40,7 +47,7 @@ def read_storage(path: Path) -> tuple[dict[str, str], list[str], np.ndarray]:
 
 
 def test_motion_file_has_opensim_header_columns_and_signs(recorded, tmp_path):
-    motion, _ = export.write_opensim(recorded, tmp_path)
+    motion, _ = write_opensim(recorded, tmp_path)
     header, names, table = read_storage(motion)
     assert header["version"] == "1" and header["inDegrees"] == "yes"
     assert int(header["nRows"]) == table.shape[0] == recorded["t"].size
@@ -60,7 +67,7 @@ def test_motion_file_has_opensim_header_columns_and_signs(recorded, tmp_path):
 
 
 def test_force_file_carries_the_ground_reaction_at_the_centre_of_pressure(recorded, tmp_path):
-    _, forces = export.write_opensim(recorded, tmp_path)
+    _, forces = write_opensim(recorded, tmp_path)
     header, names, table = read_storage(forces)
     assert header["inDegrees"] == "no" and len(names) == 1 + 2 * 9
     col = {n: table[:, i] for i, n in enumerate(names)}
@@ -95,3 +102,12 @@ def test_a_trace_without_centre_of_pressure_is_refused(recorded):
     old = {k: v for k, v in recorded.items() if k != "cop_x"}
     with pytest.raises(TraceError, match="cop_x"):
         export.ground_forces(old)
+
+
+def test_a_recorded_trace_has_the_shapes_the_format_names(recorded):
+    """Every array a rollout records is one of the trace format's, of the shape it names, so
+    `trace.load` takes what the search writes (and refuses a wrong shape)."""
+    assert set(recorded) <= set(trace.SHAPES)
+    assert trace.check(recorded) is None
+    wrong = {**recorded, "power_clutch": recorded["power_clutch"][:, :5]}
+    assert trace.check(wrong).startswith("power_clutch has shape")

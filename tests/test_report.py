@@ -14,9 +14,11 @@ import pytest
 from PIL import Image
 
 from walkopt import report
-from walkopt.analysis import figures
-from walkopt.analysis.report import FIGURES
+from walkopt.analysis import figures, gait
+from walkopt.analysis.report import FIGURES, markdown
 from walkopt.model import body
+from walkopt.model.reference import WINTER_STRIDE
+from walkopt.model.trace import AXES, SHAPES
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "example_run"
 
@@ -149,3 +151,176 @@ def test_toe_off_markers_model_and_winter():
         trace["events"][start + 60, 0, to] = True  # 0.6 s into a 1 s stride (samples of 10 ms)
     assert figures.toe_off_pct(trace) == pytest.approx(60.0)
     assert 58.0 <= figures.human_toe_off_pct() <= 64.0  # Winter's stance is ~60-62 % of the cycle
+
+
+def run_report(*args: str | Path) -> subprocess.CompletedProcess:
+    """`python -m walkopt.report ARGS` in a real process."""
+    return subprocess.run(
+        [sys.executable, "-m", "walkopt.report", *map(str, args)],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def one_line_error(proc: subprocess.CompletedProcess) -> str:
+    """The error line of a command refused as bad input (exit 2, one stderr line, no traceback)."""
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("walkopt.report: error: "), proc.stderr
+    return lines[0]
+
+
+def example_arrays() -> dict[str, np.ndarray]:
+    """The example run's trace arrays."""
+    with np.load(EXAMPLE / "trace.npz") as npz:
+        return {k: npz[k] for k in npz.files}
+
+
+def run_with_trace(tmp_path: Path, arrays: dict[str, np.ndarray]) -> Path:
+    """A results folder holding the example's summary.json and a trace of these arrays."""
+    run = tmp_path / "run"
+    run.mkdir()
+    shutil.copy(EXAMPLE / "summary.json", run / "summary.json")
+    np.savez(run / "trace.npz", **arrays)
+    return run
+
+
+@pytest.mark.parametrize(
+    ("key", "reshape", "found", "expected"),
+    [
+        ("unit_force", lambda a: a[:, :, :8], "(7763, 2, 8)", "(7763, 2, 9) = (sample, leg, unit)"),
+        ("events", lambda a: a[:-10], "(7753, 2, 6)", "(7763, 2, 6) = (sample, leg, event)"),
+        ("joint_angle", lambda a: a.reshape(-1, 3, 2), "(7763, 3, 2)", "(7763, 2, 3)"),
+    ],
+)
+def test_a_trace_of_wrong_shapes_is_a_one_line_error(tmp_path, key, reshape, found, expected):
+    """Item 1: the right keys with wrong shapes: the key, the shape found and the one expected."""
+    arrays = example_arrays()
+    arrays[key] = reshape(arrays[key])
+    run = run_with_trace(tmp_path, arrays)
+    line = one_line_error(run_report(run))
+    assert str(run / "trace.npz") in line and f"{key} has shape {found}" in line
+    assert f"expected {expected}" in line
+    assert not (run / "report").exists()
+
+
+def test_a_malformed_energy_ledger_is_refused_before_any_file_is_written(tmp_path):
+    """Item 2: summary.json's energy.stops_J not a number: its file and key, and no report."""
+    run = tmp_path / "run"
+    shutil.copytree(EXAMPLE, run, ignore=shutil.ignore_patterns("report"))
+    summary = json.loads((run / "summary.json").read_text())
+    summary["energy"]["stops_J"] = "abc"
+    (run / "summary.json").write_text(json.dumps(summary))
+    line = one_line_error(run_report(run))
+    assert f"{run / 'summary.json'}: key energy.stops_J: expected a number" in line
+    assert not (run / "report").exists()
+
+
+@pytest.mark.parametrize("broken", ["out_is_a_file", "out_under_a_file", "foreign_npz", "pickled"])
+def test_file_errors_name_the_file_and_the_problem(tmp_path, broken):
+    """Item 3: no raw "[Errno N]" text, no numpy advice to allow pickles: the path and the problem."""
+    run = tmp_path / "run"
+    run.mkdir()
+    shutil.copy(EXAMPLE / "trace.npz", run / "trace.npz")
+    taken = tmp_path / "taken"
+    taken.write_text("a file where the report folder would go")
+    out = {"out_is_a_file": taken, "out_under_a_file": taken / "report"}.get(broken)
+    if broken == "foreign_npz":
+        np.savez(run / "trace.npz", a=np.arange(3), b=np.ones((2, 2)))
+    elif broken == "pickled":
+        np.savez(run / "trace.npz", allow_pickle=True, t=np.array([{"t": 0.0}], dtype=object))
+    line = one_line_error(run_report(run, *(() if out is None else ("--out", out))))
+    assert "Errno" not in line and "pickle" not in line
+    if out is None:
+        assert f"{run / 'trace.npz'} is not a walkopt trace file" in line
+    else:
+        assert line.endswith(f"cannot create folder {out}: {taken} is a file")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run", "taken"]
+
+
+def test_a_gait_without_steady_cycles_gets_a_report_of_what_needs_none(tmp_path):
+    """Item 4: the first second of the example walk (no steady cycle): exit 0, report.md with the
+    energy ledger, Fig. 6 over time, the animation and the OpenSim files, and what is left out and
+    why on stdout and in report.md; a stale figure of an earlier report is gone."""
+    arrays = example_arrays()
+    n = arrays["t"].size
+    keep = arrays["t"] <= 1.0
+    arrays = {k: v[keep] if v.ndim and len(v) == n else v for k, v in arrays.items()}
+    run = run_with_trace(tmp_path, arrays)
+    (run / "report").mkdir()
+    (run / "report" / "fig3_fsm.png").write_bytes(b"an earlier report's")
+    proc = run_report(run)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    out = run / "report"
+    written = sorted(p.name for p in out.iterdir())
+    assert written == ["fig6_energy.png", "gait.gif", "grf.sto", "motion.mot", "report.md"]
+    md = (out / "report.md").read_text()
+    assert "## Not computed" in md and "## Energy ledger" in md
+    assert "| mechanical cost of transport (-) | 0.064 |" in md
+    assert "![fig6_energy.png](fig6_energy.png)" in md and "fig3_fsm.png)" not in md
+    why = "0 heel strike(s) of it, 4 needed"
+    assert why in md
+    said = [line for line in proc.stdout.splitlines() if line.startswith("not computed: ")]
+    assert len(said) == 1 and why in said[0]
+    assert all(name in said[0] for name in FIGURES if name != "fig6_energy.png")
+
+
+def test_by_muscle_cost_says_why_its_total_is_not_table_one():
+    """Item 5: the by-muscle total (trace, steady cycles, nominal start) next to Table I's c_mt
+    (summary.json, the cost's whole rollout from the worst start) says why they differ."""
+    from test_analysis import regular_trace
+
+    trace = regular_trace(6)
+    trace["ce_power"] = np.full((trace["t"].size, 2, 3), 10.0)
+    md = markdown(gait.summarize(trace, {"mechanical_cost_of_transport": 0.05}))
+    lines = md.splitlines()
+    total = next(i for i, line in enumerate(lines) if line.startswith("| SOL | HFL | HEX | total"))
+    why = lines[total + 4]
+    assert why.startswith("The total is not Table I's c_mt")
+    assert "4 steady cycles" in why and "nominal start" in why and "worst" in why
+
+
+def test_fig4_names_both_strides_and_the_model_band_and_fig6_its_legs():
+    """Item 6: Fig. 4's title gives the model's stride and Winter's, its legend the model's SD
+    band; Fig. 6 says that both legs are summed and why there are two peaks a cycle."""
+    from test_analysis import regular_trace
+
+    trace = regular_trace(6, stride=1.2)
+    fig4 = figures.plot_angles_torques(trace)
+    title = fig4._suptitle.get_text()
+    assert "model stride 1.20 s" in title and f"Winter stride {WINTER_STRIDE} s" in title
+    labels = [t.get_text() for t in fig4.legends[0].get_texts()]
+    assert "model ± 1 SD over cycles" in labels and "model" in labels
+
+    n = trace["t"].size
+    for key, axes in SHAPES.items():
+        if key.startswith("power_"):
+            trace[key] = np.ones((n, *(AXES[a] for a in axes[1:])))
+    fig6 = figures.plot_energy(trace)
+    title = fig6._suptitle.get_text()
+    assert "both legs summed" in title and "two per cycle" in title
+    assert all(ax.get_ylabel() == "power, both legs (W)" for ax in fig6.axes)
+
+
+def test_the_reports_files_join_the_runs_manifest_and_overwrite_replaces_them(tmp_path):
+    """A report inside a folder walkopt created is walkopt's: listed in the manifest, so that
+    `--overwrite` removes it with the run's files, while a user's file in report/ stays."""
+    from walkopt import manifest
+    from walkopt.opt import runs
+
+    arrays = example_arrays()
+    keep = arrays["t"] <= 1.0  # a cheap report (no steady cycles)
+    n = arrays["t"].size
+    run = run_with_trace(
+        tmp_path, {k: v[keep] if v.ndim and len(v) == n else v for k, v in arrays.items()}
+    )
+    manifest.add(run, runs.ARTIFACTS)  # as a search leaves it
+    (run / "report").mkdir()
+    (run / "report" / "mine.txt").write_text("my notes\n")
+    assert run_report(run).returncode == 0
+    owned = manifest.read(run)
+    assert "report/report.md" in owned and "report/mine.txt" not in owned
+    runs.prepare(run, overwrite=True).keep()
+    assert sorted(p.name for p in (run / "report").iterdir()) == ["mine.txt"]

@@ -18,11 +18,9 @@ Both are OpenSim Storage files (a header ending in `endheader`, then a tab-separ
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 
 import numpy as np
 
-from walkopt import io
 from walkopt.model import body
 from walkopt.model.trace import TraceError
 
@@ -93,12 +91,10 @@ def storage_text(name: str, t: np.ndarray, columns: Mapping[str, np.ndarray], de
     return header + "\t".join(names) + "\n" + rows + "\n"
 
 
-def write_opensim(trace: Mapping[str, np.ndarray], out: Path) -> tuple[Path, Path]:
-    """motion.mot and grf.sto of the trace in the folder `out`; returns their paths."""
+def opensim_files(trace: Mapping[str, np.ndarray]) -> dict[str, str]:
+    """The texts of motion.mot and grf.sto of the trace, by file name."""
     t = np.asarray(trace["t"], np.float64)
-    motion, forces = out / MOTION, out / FORCES
-    io.write_text(motion, storage_text("walkopt motion", t, coordinates(trace), degrees=True))
-    io.write_text(
-        forces, storage_text("walkopt ground reaction forces", t, ground_forces(trace), False)
-    )
-    return motion, forces
+    return {
+        MOTION: storage_text("walkopt motion", t, coordinates(trace), degrees=True),
+        FORCES: storage_text("walkopt ground reaction forces", t, ground_forces(trace), False),
+    }

@@ -1,13 +1,16 @@
-"""Figures of a gait: Endo & Herr Figs. 3-5 for a trace, and a stick-figure animation.
+"""Figures of a gait: Endo & Herr Figs. 3-5 for a trace, the energy flows, the ground reaction
+forces, activations and joint powers, and a stick-figure animation.
 
 fig3 (FSM states over two steady cycles), fig4 (joint angles and moments vs Winter / CGM2.3),
-fig5 (unit forces/torques vs Perry EMG on-periods). The plotting functions return matplotlib
-Figures without pyplot state (rendered by the Agg canvas), so the notebook shows the same figures
-inline.
+fig5 (unit forces/torques vs Perry EMG on-periods), fig6 (energy flows, both legs summed), fig7
+(ground reaction force vs Winter), fig8 (activations, joint powers vs CGM2.3). The plotting
+functions return matplotlib Figures without pyplot state (rendered by the Agg canvas), so the
+notebook shows the same figures inline; `animate` returns the GIF's bytes.
 """
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -63,7 +66,7 @@ MUSCLE_NAMES = {
     "HFL": "hip flexor",
     "HEX": "hip extensor",
 }  # rows with PLOT_JOINTS
-MODEL_STYLE = {"color": "black", "label": "model"}
+MODEL_STYLE = {"color": "black", "label": "model", "band": "model ± 1 SD over cycles"}
 HUMAN_STYLE = {"color": "0.6", "label": "human"}
 
 
@@ -101,10 +104,12 @@ def _body(name: str) -> int:
 def _mean_sd(
     ax: Axes, mean: np.ndarray, sd: np.ndarray, style: Mapping[str, Any], floor: float = -np.inf
 ) -> None:
-    """A mean curve over % gait cycle with a ±1 SD band (its lower edge not below `floor`)."""
+    """A mean curve over % gait cycle with a ±1 SD band (its lower edge not below `floor`); the
+    legend names the band as `style["band"]` says, if it does."""
     low = np.maximum(mean - sd, floor)
-    ax.fill_between(PCT, low, mean + sd, color=style["color"], alpha=0.25, linewidth=0)
-    ax.plot(PCT, mean, color=style["color"], label=style["label"])
+    ax.plot(PCT, mean, color=style["color"], label=style["label"])  # above the band (zorder)
+    band = style.get("band", "_nolegend_")
+    ax.fill_between(PCT, low, mean + sd, color=style["color"], alpha=0.25, linewidth=0, label=band)
 
 
 def _cycle_figure(
@@ -129,9 +134,7 @@ def _cycle_axes(ax: Axes, ylabel: str, title: str) -> None:
 
 def plot_fsm(trace: Trace, leg: int = 0, skip: int = 2, n_cycles: int = 2) -> Figure:
     """Fig. 3: ankle, knee and hip FSM states vs time over steady cycles, gait events marked."""
-    cyc = gait.cycles(trace, leg, skip, n_cycles)
-    if not cyc:
-        raise TraceError(f"no steady gait cycle of the {LEGS[leg]} leg to plot")
+    cyc = gait.steady_cycles(trace, leg, skip, n_cycles)
     span = slice(cyc[0].start, cyc[-1].stop)
     t, fsm, events = trace["t"][span], trace["fsm"][span, leg], trace["events"][span, leg]
     fig = Figure(figsize=(8, 6.5), layout="constrained")
@@ -169,15 +172,16 @@ def plot_angles_torques(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) 
             "ankle": "ankle plantarflexor moment",
         },
     }
-    sources = {"angle_deg": "Winter", "moment_nm_per_kg": "CGM2.3"}
-    n_cyc, speed = (
-        len(gait.cycles(trace, leg, skip, n)),
-        gait.gait_metrics(trace, None, skip, n)["speed"],
-    )
+    humans = {  # the legend's names of the human curve and band
+        "angle_deg": ("human (Winter)", "Winter ± its sd column (a weighting, not an SD)"),
+        "moment_nm_per_kg": ("human (CGM2.3)", "CGM2.3 ± 1 SD"),
+    }
+    n_cyc, metrics = len(gait.cycles(trace, leg, skip, n)), gait.gait_metrics(trace, None, skip, n)
     title = (
-        f"{LEGS[leg]} leg: model mean ± SD over {n_cyc} cycles at {speed:.2f} m/s vs human mean "
-        f"± SD\n(Winter: {reference.WINTER_SPEED} m/s, stride {reference.WINTER_STRIDE} s; "
-        "CGM2.3: spontaneous speed); dashed: toe off, model (black) and Winter (grey)"
+        f"{LEGS[leg]} leg, mean ± SD over {n_cyc} cycles: model stride "
+        f"{metrics['stride_time']:.2f} s at {metrics['speed']:.2f} m/s; Winter stride "
+        f"{reference.WINTER_STRIDE} s at {reference.WINTER_SPEED} m/s\nCGM2.3 at spontaneous "
+        "speed; dashed: toe off, model (black) and Winter (grey)"
     )
     fig, axes = _cycle_figure(3, 2, (9, 8.4), title)
     to_model, to_human = toe_off_pct(trace, leg, skip, n), human_toe_off_pct()
@@ -186,13 +190,25 @@ def plot_angles_torques(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) 
         ax.axvline(to_model, color=MODEL_STYLE["color"], linestyle="--", linewidth=1)
     for col, kind in enumerate(refs):
         mean, sd = curves[kind]
-        human = {**HUMAN_STYLE, "label": f"human ({sources[kind]})"}
+        label, band = humans[kind]
+        human = {**HUMAN_STYLE, "label": label, "band": band}
         for row, joint in enumerate(PLOT_JOINTS):
             ax, j = axes[row, col], JOINTS.index(joint)
             _mean_sd(ax, *refs[kind][joint], human)
             _mean_sd(ax, mean[:, j], sd[:, j], MODEL_STYLE)
             _cycle_axes(ax, ylabels[kind], titles[kind][joint])
-        axes[0, col].legend(fontsize=8, frameon=False)
+    entries = {}  # label -> artist: one legend for both columns, clear of the curves
+    for ax in axes[0]:
+        entries.update((label, h) for h, label in zip(*ax.get_legend_handles_labels(), strict=True))
+    labels = sorted(entries, key=lambda label: not label.startswith(MODEL_STYLE["label"]))
+    fig.legend(
+        [entries[k] for k in labels],
+        labels,
+        loc="outside lower center",
+        ncol=3,
+        fontsize=8,
+        frameon=False,
+    )
     return fig
 
 
@@ -314,10 +330,10 @@ def plot_activation_power(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10
     return fig
 
 
-def animate(trace: Trace, path: str | Path, seconds: float = 10.0, fps: int = 20) -> None:
+def animate(trace: Trace, seconds: float = 10.0, fps: int = 20) -> bytes:
     """Stick-figure GIF (640 px wide) of the first `seconds` of walking, camera following the hip:
     right leg blue, left orange, each foot's ground reaction force as an arrow from its centre of
-    pressure (1 m per body weight), gait events named as they happen."""
+    pressure (1 m per body weight), gait events named as they happen; the GIF file's bytes."""
     t = trace["t"]
     stride = max(1, round(1.0 / (fps * float(trace["dt_sample"]))))
     frames = np.flatnonzero(t - t[0] <= seconds)[::stride]
@@ -370,7 +386,10 @@ def animate(trace: Trace, path: str | Path, seconds: float = 10.0, fps: int = 20
         if happened:
             said.set_text(", ".join(happened))
 
-    FuncAnimation(fig, draw, frames=len(frames)).save(str(path), writer=PillowWriter(fps=fps))
+    with tempfile.TemporaryDirectory() as tmp:  # the writer takes a file name only
+        gif = Path(tmp) / "gait.gif"
+        FuncAnimation(fig, draw, frames=len(frames)).save(str(gif), writer=PillowWriter(fps=fps))
+        return gif.read_bytes()
 
 
 ENERGY_SOURCES = {  # trace power_* keys -> label; per-unit arrays are summed over their units
@@ -383,20 +402,56 @@ ENERGY_SOURCES = {  # trace power_* keys -> label; per-unit arrays are summed ov
     "power_ground_stiction": "ground, stiction",
 }
 
+CE_FLOWS = {"power_ce_pos": "CE, positive", "power_ce_neg": "CE, negative"}
+
 
 def plot_energy(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> Figure:
-    """Power into the skeleton by source, and inside the muscles, over the gait cycle (both legs)."""
-    fig, axes = _cycle_figure(2, 1, (7, 6), "power into the skeleton (top) and inside the muscles")
+    """Power into the skeleton by source, and inside the muscles, both legs summed: the mean over
+    the steady cycles of `leg`, or over time for a trace with none (a faller's)."""
+    missing = [k for k in (*ENERGY_SOURCES, *CE_FLOWS) if k not in trace]
+    if missing:
+        raise TraceError(f"the trace has no energy flows ({', '.join(missing)})")
+    n_cyc = len(gait.cycles(trace, leg, skip, n))
+    if n_cyc:
+        x = PCT
+
+        def curve(key: str) -> np.ndarray:
+            """The cycle mean of a flow, both legs summed."""
+            return gait.cycle_average(trace, lambda tr, _: _total(tr[key]), leg, skip, n)[0]
+
+        over = (
+            f"mean over {n_cyc} {LEGS[leg]}-leg cycles (0 % = its heel strike); each leg's stance "
+            f"adds its own\npeaks, so there are two per cycle: the {LEGS[leg]} leg's after 0 %, "
+            f"the {LEGS[1 - leg]} leg's after about 50 %"
+        )
+    else:
+        x, over = trace["t"], "over the whole rollout (no steady gait cycle to average over)"
+
+        def curve(key: str) -> np.ndarray:
+            """A flow over time, both legs summed."""
+            return _total(trace[key])
+
+    title = (
+        f"power into the skeleton (top) and inside the muscles (bottom), both legs summed\n{over}"
+    )
+    fig, axes = _cycle_figure(2, 1, (7, 6.6), title)
     for key, label in ENERGY_SOURCES.items():
-        mean, _ = gait.cycle_average(trace, lambda tr, _, k=key: _total(tr[k]), leg, skip, n)
-        axes[0, 0].plot(PCT, mean, label=label)
-    _cycle_axes(axes[0, 0], "power (W)", "where the skeleton's energy comes from (+) and goes (-)")
-    axes[0, 0].legend(fontsize=7, frameon=False, ncol=2)
-    for key, label in (("power_ce_pos", "CE, positive"), ("power_ce_neg", "CE, negative")):
-        mean, _ = gait.cycle_average(trace, lambda tr, _, k=key: _total(tr[k]), leg, skip, n)
-        axes[1, 0].plot(PCT, mean, label=label)
-    _cycle_axes(axes[1, 0], "power (W)", "muscle fibres (all six CEs)")
-    axes[1, 0].legend(fontsize=7, frameon=False)
+        axes[0, 0].plot(x, curve(key), label=label)
+    _cycle_axes(
+        axes[0, 0],
+        "power, both legs (W)",
+        "where the skeleton's energy comes from (+) and goes (-)",
+    )
+    for key, label in CE_FLOWS.items():
+        axes[1, 0].plot(x, curve(key), label=label)
+    _cycle_axes(
+        axes[1, 0], "power, both legs (W)", "muscle fibres (all six CEs: 3 muscles x 2 legs)"
+    )
+    for ax in axes[:, 0]:
+        ax.legend(fontsize=7, frameon=False, ncol=2)
+    if not n_cyc:
+        axes[1, 0].set_xlim(x[0], x[-1])
+        axes[1, 0].set_xlabel("time (s)")
     return fig
 
 

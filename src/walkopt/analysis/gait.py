@@ -92,14 +92,17 @@ def cycles(trace: Trace, leg: int, skip: int = 2, n: int = 10) -> list[slice]:
     return [slice(a, b + 1) for a, b in itertools.pairwise(hs)][skip : skip + n]
 
 
-def _steady_cycles(trace: Trace, leg: int, skip: int, n: int) -> list[slice]:
-    """`cycles`, raising TraceError when there is none."""
+def steady_cycles(trace: Trace, leg: int, skip: int = 2, n: int = 10) -> list[slice]:
+    """`cycles`, raising TraceError (saying how many heel strikes there are and are needed, and
+    whether the walker falls) when there is none."""
     found = cycles(trace, leg, skip, n)
     if not found:
         n_hs = heel_strikes(trace, leg).size
+        fall = ", to the walker's fall" if bool(trace.get("fell", False)) else ""
         raise TraceError(
-            f"no complete gait cycle of the {LEGS[leg]} leg after skipping {skip}: "
-            f"{n_hs} heel strike(s) in the trace, {skip + 2} needed"
+            f"no steady gait cycle of the {LEGS[leg]} leg: the trace ({trace['t'][-1]:.2f} s"
+            f"{fall}) has {n_hs} heel strike(s) of it, {skip + 2} needed ({skip} start-up "
+            "cycles are skipped)"
         )
     return found
 
@@ -127,7 +130,7 @@ def cycle_average(
     signal = np.asarray(key_fn(trace, leg), dtype=float)
     t = trace["t"]
     per_cycle = np.stack(
-        [normalize_cycle(t[c], signal[c], n_points) for c in _steady_cycles(trace, leg, skip, n)]
+        [normalize_cycle(t[c], signal[c], n_points) for c in steady_cycles(trace, leg, skip, n)]
     )
     return per_cycle.mean(axis=0), per_cycle.std(axis=0)
 
@@ -147,7 +150,7 @@ def gait_metrics(
     between consecutive heel strikes of opposite legs inside that span; step length = speed *
     step time.
     """
-    cyc = _steady_cycles(trace, 0, skip, n)
+    cyc = steady_cycles(trace, 0, skip, n)
     t, com_x, events = trace["t"], trace["com_x"], trace["events"]
     first, last = cyc[0].start, cyc[-1].stop - 1
     speed = float((com_x[last] - com_x[first]) / (t[last] - t[first]))
@@ -257,7 +260,7 @@ def overlap(active: np.ndarray, emg_on: np.ndarray) -> dict[str, float]:
 def muscle_cost_of_transport(trace: Trace, skip: int = 2, n: int = 10) -> dict[str, float]:
     """Each muscle's share of the mechanical cost of transport, W+_muscle / (m g D), both legs,
     over the steady right-leg cycles (trace key `ce_power`, W, sampled every `dt_sample`)."""
-    found = _steady_cycles(trace, 0, skip, n)
+    found = steady_cycles(trace, 0, skip, n)
     span = slice(found[0].start, found[-1].stop - 1)
     distance = trace["com_x"][span.stop] - trace["com_x"][span.start]
     work = trace["ce_power"][span].sum(axis=(0, 1)) * float(trace["dt_sample"])

@@ -1,20 +1,26 @@
 """The report of a results folder: Table I, agreement with human data, figures, animation.
 
-`write_report` writes into RUN_DIR/report/ (or another folder): fig3_fsm.png, fig4_angles_torques.png,
-fig5_units.png, gait.gif, report.md (Table I and the agreement tables) and agreement.json (the same
-numbers). It reads the results folder and writes nothing else into it.
+`write_report` writes into RUN_DIR/report/ (or another folder): fig3_fsm.png to
+fig8_activation_power.png, gait.gif, the OpenSim files, report.md (Table I, the agreement tables,
+the energy ledger) and agreement.json (the same numbers). It reads the results folder and writes
+nothing else into it. Every input is read and checked, and every file made in memory, before the
+first file is written; a part that needs what the trace lacks (steady gait cycles, say) is left
+out, and report.md says which and why.
 """
 
 from __future__ import annotations
 
+import io as _io
 import json
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple, TypeVar
 
-from walkopt import io
+from matplotlib.figure import Figure
+
+from walkopt import io, manifest
 from walkopt.analysis import gait
-from walkopt.analysis.export import FORCES, MOTION, write_opensim
+from walkopt.analysis.export import FORCES, MOTION, opensim_files
 from walkopt.analysis.figures import (
     animate,
     plot_activation_power,
@@ -24,34 +30,81 @@ from walkopt.analysis.figures import (
     plot_grf,
     plot_units,
 )
+from walkopt.model.trace import TraceError
 from walkopt.model.trace import load as load_trace
-from walkopt.model.vocab import JOINTS, UNITS
+from walkopt.model.vocab import CLUTCHES, JOINTS, MUSCLES, UNITS
 
-FIGURES = (
-    "fig3_fsm.png",
-    "fig4_angles_torques.png",
-    "fig5_units.png",
-    "fig6_energy.png",
-    "fig7_grf.png",
-    "fig8_activation_power.png",
+FIGURES: dict[str, Callable[[gait.Trace], Figure]] = {
+    "fig3_fsm.png": plot_fsm,
+    "fig4_angles_torques.png": plot_angles_torques,
+    "fig5_units.png": plot_units,
+    "fig6_energy.png": plot_energy,
+    "fig7_grf.png": plot_grf,
+    "fig8_activation_power.png": plot_activation_power,
+}
+ANIMATION, AGREEMENT, MARKDOWN = "gait.gif", "agreement.json", "report.md"
+OUTPUTS = (*FIGURES, ANIMATION, MOTION, FORCES, AGREEMENT, MARKDOWN)  # written in this order
+ANALYSIS = (  # what `gait.summarize` gives, for the list of parts not computed
+    "Table I's speed, stride time and step length, the agreement with human data (its tables "
+    "and agreement.json) and c_mt by muscle"
 )
+
+ENERGY_ROWS = (  # work on the skeleton: label, summary.json "energy" key
+    ("muscle-tendon units", "mtu_to_skeleton_J"),
+    ("clutch units", "clutch_to_skeleton_J"),
+    ("joint stops", "stops_J"),
+    ("swing ankle PD", "ankle_pd_J"),
+    ("ground, normal force", "ground_normal_J"),
+    ("ground, sliding friction", "ground_friction_J"),
+    ("ground, stiction", "ground_stiction_J"),
+)
+MUSCLE_COLUMNS = (  # the per-muscle table's columns: "energy" key, heading
+    ("ce_positive_J", "CE positive (J)"),
+    ("ce_negative_J", "CE negative (J)"),
+    ("parallel_elastic_J", "PE (J)"),
+    ("buffer_elastic_J", "BE (J)"),
+    ("tendon_energy_change_J", "tendon energy change (J)"),
+    ("mtu_to_skeleton_J", "delivered to the skeleton (J)"),
+)
+# What the report reads of "energy": per key the names of its entries (() for one number).
+ENERGY_KEYS: dict[str, tuple[str, ...]] = {
+    **{key: () for _, key in ENERGY_ROWS},
+    "body_energy_change_J": (),
+    "residual_J": (),
+    **{key: MUSCLES for key, _ in MUSCLE_COLUMNS},
+    "clutch_to_skeleton_J": CLUTCHES,
+}
+COST_KEY = "mechanical_cost_of_transport"
+
+T = TypeVar("T")
 
 
 class ReportError(ValueError):
     """A results folder that cannot be reported on."""
 
 
+class Report(NamedTuple):
+    """A report made in memory: its files' bytes by name, and one line per reason some parts were
+    not computed (the parts, then why)."""
+
+    files: dict[str, bytes]
+    not_computed: list[str]
+
+
+def _table1(metrics: Mapping[str, Any], caption: str) -> list[str]:
+    """The Table I section's lines: heading, table, caption."""
+    return ["## Table I", "", gait.table1(metrics), "", caption]
+
+
 def markdown(result: Mapping[str, Any]) -> str:
     """Table I and the agreement tables of a `analysis.summarize` result, as markdown."""
     g, num = result["gait"], gait.fmt
     lines = [
-        "## Table I",
-        "",
-        gait.table1(g),
-        "",
-        (
+        *_table1(
+            g,
             f"Step time {num(g['step_time'])} s, cadence {num(g['cadence'])} steps/min, "
-            f"{g['n_cycles']} {result['leg']}-leg cycles analysed."
+            f"{g['n_cycles']} {result['leg']}-leg cycles analysed (speed, stride, step: the "
+            "trace's steady cycles; c_mt: summary.json's, the cost's rollout).",
         ),
         "",
         "## Joint angles and moments vs human data",
@@ -93,6 +146,13 @@ def markdown(result: Mapping[str, Any]) -> str:
             "| "
             + " | ".join(num(v) for v in shares.values())
             + f" | {num(sum(shares.values()))} |",
+            "",
+            (
+                f"The total is not Table I's c_mt: it is over the trace's {g['n_cycles']} steady "
+                "cycles from the nominal start (the first 2 skipped), Table I's is summary.json's, "
+                "the cost's rollout: all its gait cycles from t = 0 (start-up included), from "
+                "the worst of the config's start speeds."
+            ),
         ]
     return "\n".join(lines)
 
@@ -101,96 +161,182 @@ def energy_markdown(energy: Mapping[str, Any]) -> str:
     """The energy ledger of the result's rollout (summary.json "energy") as markdown tables."""
     num = gait.fmt
 
-    def total(v: Any) -> float:
-        return sum(v.values()) if isinstance(v, Mapping) else v
+    def total(v: Any) -> float | None:
+        """A number, or the sum of a per-unit table (None if any entry is)."""
+        values = list(v.values()) if isinstance(v, Mapping) else [v]
+        return None if None in values else sum(values)
 
-    rows = [
-        ("muscle-tendon units", "mtu_to_skeleton_J"),
-        ("clutch units", "clutch_to_skeleton_J"),
-        ("joint stops", "stops_J"),
-        ("swing ankle PD", "ankle_pd_J"),
-        ("ground, normal force", "ground_normal_J"),
-        ("ground, sliding friction", "ground_friction_J"),
-        ("ground, stiction", "ground_stiction_J"),
-    ]
     lines = [
         "## Energy ledger (the cost's rollout, both legs)",
         "",
         "| work on the skeleton by | J |",
         "|---|---|",
-        *(f"| {label} | {num(total(energy[key]))} |" for label, key in rows),
+        *(f"| {label} | {num(total(energy[key]))} |" for label, key in ENERGY_ROWS),
         f"| **body kinetic + potential energy change** | {num(energy['body_energy_change_J'])} |",
         f"| **residual (what the books do not explain)** | {num(energy['residual_J'])} |",
         "",
-        (
-            "| muscle | CE positive (J) | CE negative (J) | PE (J) | BE (J) "
-            "| tendon energy change (J) | delivered to the skeleton (J) |"
-        ),
-        "|---|---|---|---|---|---|---|",
+        "| muscle | " + " | ".join(heading for _, heading in MUSCLE_COLUMNS) + " |",
+        "|---" * (len(MUSCLE_COLUMNS) + 1) + "|",
     ]
-    for m in energy["ce_positive_J"]:
-        cells = (
-            energy[k][m]
-            for k in (
-                "ce_positive_J",
-                "ce_negative_J",
-                "parallel_elastic_J",
-                "buffer_elastic_J",
-                "tendon_energy_change_J",
-                "mtu_to_skeleton_J",
-            )
-        )
-        lines.append(f"| {m} | " + " | ".join(num(c) for c in cells) + " |")
-    return "\n".join(lines) + "\n\n"
+    for m in MUSCLES:
+        cells = (num(energy[key][m]) for key, _ in MUSCLE_COLUMNS)
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
-def _read_summary(path: Path) -> dict[str, Any]:
-    """summary.json as a dict ({} when absent); ReportError when unreadable."""
+def _is_number(value: Any) -> bool:
+    """A JSON number, or null (how summary.json writes NaN)."""
+    return value is None or (isinstance(value, int | float) and not isinstance(value, bool))
+
+
+def read_summary(path: Path) -> dict[str, Any]:
+    """summary.json as a dict ({} when absent); ReportError naming the file and the key when it
+    cannot be read or a field the report reads is malformed."""
     if not path.exists():
         return {}
     try:
-        doc = json.loads(path.read_text())
-    except (OSError, ValueError) as err:
-        raise ReportError(f"cannot read {path}: {err}") from err
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise ReportError(f"cannot read {path}: {err.strerror}") from err
+    except ValueError as err:
+        raise ReportError(f"cannot read {path}: not JSON ({err})") from err
     if not isinstance(doc, dict):
         raise ReportError(f"{path} does not hold a JSON object")
+
+    def malformed(key: str, expected: str, found: Any) -> ReportError:
+        shown = json.dumps(found)
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        return ReportError(f"{path}: key {key}: expected {expected}, found {shown}")
+
+    if not _is_number(doc.get(COST_KEY)):
+        raise malformed(COST_KEY, "a number or null", doc[COST_KEY])
+    if "energy" not in doc:
+        return doc
+    energy = doc["energy"]
+    if not isinstance(energy, dict):
+        raise malformed("energy", "an object", energy)
+    for key, names in ENERGY_KEYS.items():
+        if key not in energy:
+            raise ReportError(f"{path}: key energy.{key}: missing")
+        value = energy[key]
+        if not names and not _is_number(value):
+            raise malformed(f"energy.{key}", "a number", value)
+        if names and not (
+            isinstance(value, dict)
+            and sorted(value) == sorted(names)
+            and all(_is_number(v) for v in value.values())
+        ):
+            raise malformed(f"energy.{key}", f"an object of numbers {', '.join(names)}", value)
     return doc
 
 
-def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
-    """All figures, gait.gif and report.md of a results folder; returns the output folder."""
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
+def _png(fig: Figure) -> bytes:
+    """A figure as PNG bytes."""
+    buffer = _io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    return buffer.getvalue()
+
+
+def read_inputs(run_dir: Path) -> tuple[gait.Trace, dict[str, Any]]:
+    """The trace and summary.json ({} when absent) of a results folder, checked; ReportError or
+    TraceError (both one line, naming the file) for a folder that cannot be reported on."""
+    if not run_dir.exists():
         raise ReportError(f"results folder not found: {run_dir}")
-    trace = load_trace(run_dir / "trace.npz")
+    if not run_dir.is_dir():
+        raise ReportError(f"{run_dir} is not a folder (a results folder holds trace.npz)")
+    return load_trace(run_dir / "trace.npz"), read_summary(run_dir / "summary.json")
+
+
+def build_report(run_dir: Path, trace: gait.Trace, summary: Mapping[str, Any]) -> Report:
+    """Every file of the report of a results folder from its checked inputs (`read_inputs`), in
+    memory."""
     summary_path = run_dir / "summary.json"
-    summary = _read_summary(summary_path)
-    result = gait.summarize(trace, summary)
-    out = run_dir / "report" if out is None else Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    plots = (
-        plot_fsm,
-        plot_angles_torques,
-        plot_units,
-        plot_energy,
-        plot_grf,
-        plot_activation_power,
+    left_out: dict[str, list[str]] = {}  # why -> the parts left out for it
+
+    def attempt(part: str, make: Callable[[], T]) -> T | None:
+        """make(), or None when the trace lacks what the part needs (noted in `left_out`)."""
+        try:
+            return make()
+        except TraceError as err:
+            left_out.setdefault(str(err), []).append(part)
+            return None
+
+    files = {
+        name: attempt(name, lambda plot=plot: _png(plot(trace))) for name, plot in FIGURES.items()
+    }
+    files[ANIMATION] = animate(trace)
+    opensim = attempt(f"{MOTION} and {FORCES}", lambda: opensim_files(trace)) or {}
+    files.update((name, text.encode()) for name, text in opensim.items())
+    result = attempt(ANALYSIS, lambda: gait.summarize(trace, summary))
+    if not summary_path.exists():
+        left_out[f"there is no {summary_path}"] = ["Table I's c_mt", "the energy ledger"]
+    elif "energy" not in summary:
+        left_out[f"{summary_path} has no energy ledger (key energy)"] = ["the energy ledger"]
+    if COST_KEY in summary and summary[COST_KEY] is None:
+        left_out[f"{summary_path} gives none (the walker does not complete its cycles)"] = [
+            "Table I's c_mt"
+        ]
+    not_computed = [f"{'; '.join(parts)}. Why: {why}" for why, parts in left_out.items()]
+
+    sections = [f"# Gait report: {run_dir.resolve().name}"]
+    if not_computed:
+        sections.append("\n".join(["## Not computed", "", *(f"- {line}" for line in not_computed)]))
+    if result is None:
+        caption = "Speed, stride and step need steady gait cycles (see Not computed)."
+        sections.append("\n".join(_table1({COST_KEY: summary.get(COST_KEY)}, caption)))
+    else:
+        sections.append(markdown(result))
+        files[AGREEMENT] = (json.dumps(result, indent=2) + "\n").encode()  # jsonable already
+    if "energy" in summary:
+        sections.append(energy_markdown(summary["energy"]))
+    figures = "\n".join(
+        f"![{name}]({name})" for name in (*FIGURES, ANIMATION) if files.get(name) is not None
     )
-    for name, plot in zip(FIGURES, plots, strict=True):
-        plot(trace).savefig(out / name, dpi=110)
-    animate(trace, out / "gait.gif")
-    figures = "\n".join(f"![{name}]({name})" for name in (*FIGURES, "gait.gif"))
-    if "cop_x" in trace:  # traces written before the centre of pressure was recorded have none
-        write_opensim(trace, out)
+    if opensim:
         figures += (
             f"\n\nOpenSim files (gait2392 coordinate names and signs): [{MOTION}]({MOTION}) "
             f"(coordinates), [{FORCES}]({FORCES}) (ground reaction forces per foot)."
         )
-    books = energy_markdown(summary["energy"]) if "energy" in summary else ""
-    io.write_text(
-        out / "report.md",
-        f"# Gait report: {run_dir.resolve().name}\n\n{markdown(result)}\n\n{books}"
-        f"## Figures\n\n{figures}\n",
-    )
-    io.write_json(out / "agreement.json", result)
-    return out
+    sections.append(f"## Figures\n\n{figures}")
+    files[MARKDOWN] = ("\n\n".join(sections) + "\n").encode()
+    return Report({k: v for k, v in files.items() if v is not None}, not_computed)
+
+
+def write_report(run_dir: str | Path, out: str | Path | None = None) -> tuple[Path, list[str]]:
+    """The report of a results folder, written into `out` (RUN_DIR/report by default) once all of
+    it is made; returns the folder and the lines saying what was not computed and why. A file of an
+    earlier report that this one does not have is removed."""
+    run_dir = Path(run_dir)
+    trace, summary = read_inputs(run_dir)
+    out = run_dir / "report" if out is None else Path(out)
+    existing = next(p for p in (out, *out.parents) if p.exists())
+    if not existing.is_dir():  # found before the report is made, not after
+        raise ReportError(f"cannot create folder {out}: {existing} is a file")
+    report = build_report(run_dir, trace, summary)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        _own(run_dir, out)
+    except OSError as err:
+        raise ReportError(f"cannot create folder {out}: {err.strerror}") from err
+    for name in OUTPUTS:
+        path = out / name
+        try:
+            if name in report.files:
+                io.write_bytes(path, report.files[name])
+            else:
+                path.unlink(missing_ok=True)
+        except OSError as err:
+            raise ReportError(f"cannot write {path}: {err.strerror}") from err
+    return out, report.not_computed
+
+
+def _own(run_dir: Path, out: Path) -> None:
+    """List the report's files in the results folder's manifest when the report lies inside a
+    folder walkopt created, so that `--overwrite` replaces them with the run's."""
+    try:
+        inside = out.resolve().relative_to(run_dir.resolve())
+        owned = manifest.read(run_dir)
+    except (ValueError, manifest.ManifestError):  # elsewhere, or not walkopt's manifest
+        return
+    if owned is not None:
+        manifest.add(run_dir, [str(inside / name) for name in OUTPUTS])
