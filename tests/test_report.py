@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import shutil
 import subprocess
@@ -15,8 +16,8 @@ from PIL import Image
 
 from walkopt import report
 from walkopt.analysis import figures, gait
-from walkopt.analysis.report import FIGURES, markdown
-from walkopt.model import body
+from walkopt.analysis.report import FIGURES, ReportError, markdown, read_map
+from walkopt.model import body, params
 from walkopt.model.reference import WINTER_STRIDE
 from walkopt.model.trace import AXES, SHAPES
 
@@ -187,6 +188,17 @@ def run_with_trace(tmp_path: Path, arrays: dict[str, np.ndarray]) -> Path:
     return run
 
 
+def short_run(tmp_path: Path) -> Path:
+    """A results folder of the example's first second of walking: no steady cycle, a cheap
+    report."""
+    arrays = example_arrays()
+    n = arrays["t"].size
+    keep = arrays["t"] <= 1.0
+    return run_with_trace(
+        tmp_path, {k: v[keep] if v.ndim and len(v) == n else v for k, v in arrays.items()}
+    )
+
+
 @pytest.mark.parametrize(
     ("key", "reshape", "found", "expected"),
     [
@@ -244,13 +256,10 @@ def test_a_gait_without_steady_cycles_gets_a_report_of_what_needs_none(tmp_path)
     """Item 4: the first second of the example walk (no steady cycle): exit 0, report.md with the
     energy ledger, Fig. 6 over time, the animation and the OpenSim files, and what is left out and
     why on stdout and in report.md; a stale figure of an earlier report is gone."""
-    arrays = example_arrays()
-    n = arrays["t"].size
-    keep = arrays["t"] <= 1.0
-    arrays = {k: v[keep] if v.ndim and len(v) == n else v for k, v in arrays.items()}
-    run = run_with_trace(tmp_path, arrays)
+    run = short_run(tmp_path)
     (run / "report").mkdir()
-    (run / "report" / "fig3_fsm.png").write_bytes(b"an earlier report's")
+    for stale in ("fig3_fsm.png", "fig9_map.png"):  # no map.csv here: not a discovery run
+        (run / "report" / stale).write_bytes(b"an earlier report's")
     proc = run_report(run)
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
     out = run / "report"
@@ -260,6 +269,7 @@ def test_a_gait_without_steady_cycles_gets_a_report_of_what_needs_none(tmp_path)
     assert "## Not computed" in md and "## Energy ledger" in md
     assert "| mechanical cost of transport (-) | 0.064 |" in md
     assert "![fig6_energy.png](fig6_energy.png)" in md and "fig3_fsm.png)" not in md
+    assert "Map of gaits" not in md and "map.csv" not in md and "fig9" not in md
     why = "0 heel strike(s) of it, 4 needed"
     assert why in md
     said = [line for line in proc.stdout.splitlines() if line.startswith("not computed: ")]
@@ -310,17 +320,125 @@ def test_the_reports_files_join_the_runs_manifest_and_overwrite_replaces_them(tm
     from walkopt import manifest
     from walkopt.opt import runs
 
-    arrays = example_arrays()
-    keep = arrays["t"] <= 1.0  # a cheap report (no steady cycles)
-    n = arrays["t"].size
-    run = run_with_trace(
-        tmp_path, {k: v[keep] if v.ndim and len(v) == n else v for k, v in arrays.items()}
-    )
+    run = short_run(tmp_path)
     manifest.add(run, runs.ARTIFACTS)  # as a search leaves it
     (run / "report").mkdir()
     (run / "report" / "mine.txt").write_text("my notes\n")
     assert run_report(run).returncode == 0
     owned = manifest.read(run)
     assert "report/report.md" in owned and "report/mine.txt" not in owned
+    assert "report/fig9_map.png" in owned  # listed though not written: a later report may
     runs.prepare(run, overwrite=True).keep()
     assert sorted(p.name for p in (run / "report").iterdir()) == ["mine.txt"]
+
+
+# A discovery stage's map.csv as the search writes it (`discovery.table`, `driver._map_rows`):
+# cheapest first; the cheapest walker (cost 0.070, a speed band's penalty on top of its c_mt) is
+# not the most economical one (c_mt 0.060), which the map calls the best.
+MAP_ROWS = (  # cell, its centre (speed, step), the member's (speed, step), cost, c_mt, walked
+    (100, 1.15, 0.70, 1.16, 0.71, 0.070, 0.065, True),
+    (101, 1.25, 0.70, 1.22, 0.68, 0.080, 0.060, True),
+    (120, 1.15, 0.80, 1.13, 0.82, 0.090, 0.075, True),
+    (140, 1.05, 0.90, 1.07, 0.93, 0.100, 0.080, True),
+    (10, 0.45, 0.30, 0.44, 0.31, 0.500, float("nan"), False),
+    (30, 0.65, 0.40, 0.62, 0.42, 0.600, float("nan"), False),
+)
+MAP_HEADER = (
+    "cell",
+    "cell_speed_m_s",
+    "cell_step_length_m",
+    "speed_m_s",
+    "step_length_m",
+    "cost",
+    "c_mt",
+    "walked",
+)
+
+
+def write_map(run: Path, drop: str | None = None, **replace: object) -> Path:
+    """MAP_ROWS as RUN/map.csv with the 19 parameters, without column `drop`, and the first
+    row's values of `replace` (column=value) in place of its own."""
+    rows = [
+        {**dict(zip(MAP_HEADER, r, strict=True)), **dict.fromkeys(params.NAMES, 1.0)}
+        for r in MAP_ROWS
+    ]
+    rows[0].update(replace)
+    header = [c for c in rows[0] if c != drop]
+    with (run / "map.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=header, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    return run / "map.csv"
+
+
+def test_a_discovery_run_gets_its_map_of_gaits(tmp_path):
+    """A results folder with map.csv: fig9_map.png, and report.md's map section with its figure,
+    the counts and the best walker (lowest c_mt) with its speed and step length."""
+    run = short_run(tmp_path)
+    write_map(run)
+    proc = run_report(run)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    with Image.open(run / "report" / "fig9_map.png") as png:
+        assert png.format == "PNG" and png.size[0] >= 600
+    md = (run / "report" / "report.md").read_text()
+    section = md[md.index("## Map of gaits") :].split("\n## ")[0].strip().splitlines()
+    assert section[2] == "![fig9_map.png](fig9_map.png)"
+    assert "6 cells, 4 walker cells" in section[4]
+    assert "best walker's c_mt 0.060 at speed 1.22 m/s, step length 0.68 m" in section[4]
+    assert md.count("fig9_map.png") == 2  # once, in its section: not in the Figures list
+    assert "map" not in "".join(line for line in proc.stdout.splitlines() if "not computed" in line)
+
+
+def test_the_map_figure_names_its_cells_walkers_colour_and_table_one_gaits(tmp_path):
+    """Fig. 9's title (cells, walkers, the best walker's c_mt), its colour bar, the fallers'
+    legend and Table I's model and human gaits at the paper's speed and step length."""
+    fig = figures.plot_map(read_map(write_map(tmp_path)))
+    ax, bar = fig.axes
+    assert "6 cells, 4 walkers" in ax.get_title() and "c_mt 0.060" in ax.get_title()
+    assert bar.get_ylabel() == "c_mt (walkers)"
+    assert "stepping stones" in fig.legends[0].get_texts()[0].get_text()
+    marked = {t.get_text(): t.xy for t in ax.texts}
+    assert sorted(marked) == ["Table I human", "Table I model"]
+    for who in ("model", "human"):
+        paper = gait.TABLE1_PAPER[who]
+        assert marked[f"Table I {who}"] == (paper["speed"], paper["step_length"])
+    assert ax.get_xlabel() == "speed (m/s)" and ax.get_ylabel() == "step length (m)"
+    other = read_map(write_map(tmp_path))._replace(descriptors=("coordinate_0", "coordinate_1"))
+    assert not figures.plot_map(other).axes[0].texts  # not a walking map: no Table I gaits
+
+
+@pytest.mark.parametrize(
+    ("drop", "replace", "says"),
+    [
+        ("c_mt", {}, "column c_mt: missing"),
+        (None, {"cost": "abc"}, 'column cost, line 2: expected a finite number, found "abc"'),
+    ],
+)
+def test_a_malformed_map_is_refused_before_any_file_is_written(tmp_path, drop, replace, says):
+    """A map.csv without a column the report reads, or with a cost that is not a number: one
+    line naming the file and the column, exit 2, and no report."""
+    run = tmp_path / "run"
+    shutil.copytree(EXAMPLE, run, ignore=shutil.ignore_patterns("report"))
+    path = write_map(run, drop, **replace)
+    line = one_line_error(run_report(run))
+    assert f"{path}: {says}" in line
+    assert not (run / "report").exists()
+
+
+@pytest.mark.parametrize(
+    ("drop", "replace", "says"),
+    [
+        ("cell_step_length_m", {}, "columns cell_<descriptor>: expected 2"),
+        ("speed_m_s", {}, "column speed_m_s: missing"),
+        (None, {"walked": "yes"}, "column walked, line 2: expected True or False"),
+        (None, {"c_mt": "nan"}, "column c_mt, line 2: expected a finite number"),  # a walker's
+        (None, {"speed_m_s": ""}, 'column speed_m_s, line 2: expected a finite number, found ""'),
+    ],
+)
+def test_read_map_names_the_column_and_line(tmp_path, drop, replace, says):
+    """What else read_map refuses, in process."""
+    path = write_map(tmp_path, drop, **replace)
+    with pytest.raises(ReportError) as err:
+        read_map(path)
+    assert str(err.value).startswith(f"{path}: {says}")
+    assert read_map(tmp_path / "absent.csv") is None

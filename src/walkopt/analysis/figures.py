@@ -3,7 +3,8 @@ forces, activations and joint powers, and a stick-figure animation.
 
 fig3 (FSM states over two steady cycles), fig4 (joint angles and moments vs Winter / CGM2.3),
 fig5 (unit forces/torques vs Perry EMG on-periods), fig6 (energy flows, both legs summed), fig7
-(ground reaction force vs Winter), fig8 (activations, joint powers vs CGM2.3). The plotting
+(ground reaction force vs Winter), fig8 (activations, joint powers vs CGM2.3), fig9 (a discovery
+stage's map of gaits, map.csv, with Table I's gaits). The plotting
 functions return matplotlib Figures without pyplot state (rendered by the Agg canvas), so the
 notebook shows the same figures inline; `animate` returns the GIF's bytes.
 """
@@ -13,11 +14,12 @@ from __future__ import annotations
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.axes import Axes
+from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 
 from walkopt.analysis import gait
@@ -458,3 +460,96 @@ def plot_energy(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> Figur
 def _total(x: np.ndarray) -> np.ndarray:
     """Sum over any unit axis: [T, ...] -> [T]."""
     return np.asarray(x).reshape(len(x), -1).sum(-1)
+
+
+DESCRIPTOR_LABELS = {  # a map descriptor -> its name and unit, and Table I's key of it
+    "speed_m_s": ("speed", "m/s", "speed"),
+    "step_length_m": ("step length", "m", "step_length"),
+}
+
+
+class GaitMap(NamedTuple):
+    """A discovery stage's map of gaits (map.csv), one entry per occupied cell, cheapest first."""
+
+    descriptors: tuple[str, str]
+    centre: np.ndarray  # [N, 2] the cell's centre
+    value: np.ndarray  # [N, 2] the member's descriptors
+    cost: np.ndarray  # [N]
+    c_mt: np.ndarray  # [N], NaN for a faller
+    walked: np.ndarray  # [N] bool
+
+    def best_walker(self) -> int | None:
+        """The index of the walker of lowest c_mt (None when no cell holds a walker)."""
+        if not self.walked.any():
+            return None
+        return int(np.argmin(np.where(self.walked, self.c_mt, np.inf)))
+
+
+def best_walker_text(gait_map: GaitMap) -> str:
+    """The best walker's c_mt and descriptors, in words ("no walker" when none)."""
+    best = gait_map.best_walker()
+    if best is None:
+        return "no walker"
+    where = []
+    for name, value in zip(gait_map.descriptors, gait_map.value[best], strict=True):
+        label, unit = _descriptor(name)
+        where.append(f"{label} {value:.2f} {unit}".rstrip())
+    return f"best walker's c_mt {gait.fmt(gait_map.c_mt[best])} at {', '.join(where)}"
+
+
+def _descriptor(name: str) -> tuple[str, str]:
+    """A descriptor's name in words and its unit ("" for one this module does not know)."""
+    return DESCRIPTOR_LABELS.get(name, (name, "", ""))[:2]
+
+
+def _cell_size(centre: np.ndarray) -> np.ndarray:
+    """The grid's cell size per axis: the smallest gap between distinct centres (an axis with one
+    centre takes the other's, 1 when neither has two)."""
+    gaps = [np.diff(np.unique(c)) for c in centre.T]
+    size = [float(g.min()) if g.size else np.nan for g in gaps]
+    return np.nan_to_num(np.where(np.isnan(size), size[::-1], size), nan=1.0)
+
+
+def _squares(centre: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """The corners [N, 4, 2] of a square of `size` around each centre."""
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * 0.5 * size
+    return centre[:, None, :] + corners
+
+
+def _table1_points(ax: Axes, descriptors: tuple[str, str]) -> None:
+    """Table I's model and human gaits, marked and labelled, when the descriptors are theirs."""
+    if set(descriptors) != set(DESCRIPTOR_LABELS):
+        return
+    keys = [DESCRIPTOR_LABELS[d][2] for d in descriptors]
+    for who, marker in (("model", "*"), ("human", "D")):
+        x, y = (gait.TABLE1_PAPER[who][k] for k in keys)
+        ax.plot(x, y, marker, color="black", markersize=9, linestyle="none")
+        ax.annotate(f"Table I {who}", (x, y), xytext=(6, 6), textcoords="offset points")
+
+
+def plot_map(gait_map: GaitMap) -> Figure:
+    """Fig. 9: the map of gaits, c_mt of each walker cell over the two descriptors, fallers' cells
+    grey, and Table I's model and human gaits."""
+    m, best = gait_map, gait_map.best_walker()
+    squares = _squares(m.centre, _cell_size(m.centre))
+    fig = Figure(figsize=(7, 5.5), layout="constrained")
+    ax = fig.subplots()
+    edges = {"edgecolors": "white", "linewidths": 0.5}
+    if not m.walked.all():
+        label = "fallers' cells (stepping stones: no c_mt)"
+        ax.add_collection(
+            PolyCollection(squares[~m.walked], facecolors="0.8", label=label, **edges)
+        )
+        fig.legend(loc="outside lower center", fontsize=8, frameon=False)
+    if best is not None:
+        walkers = PolyCollection(squares[m.walked], array=m.c_mt[m.walked], **edges)
+        ax.add_collection(walkers)
+        fig.colorbar(walkers, ax=ax, label="c_mt (walkers)")
+    ax.autoscale_view()
+    _table1_points(ax, m.descriptors)
+    for axis, name in zip((ax.xaxis, ax.yaxis), m.descriptors, strict=True):
+        label, unit = _descriptor(name)
+        axis.set_label_text(f"{label} ({unit})" if unit else label)
+    counts = f"{len(m.cost)} cells, {int(m.walked.sum())} walkers"
+    ax.set_title(f"map of gaits: {counts}\n{best_walker_text(m)}", fontsize=10)
+    return fig

@@ -2,7 +2,8 @@
 
 `write_report` writes into RUN_DIR/report/ (or another folder): fig3_fsm.png to
 fig8_activation_power.png, gait.gif, the OpenSim files, report.md (Table I, the agreement tables,
-the energy ledger) and agreement.json (the same numbers). It reads the results folder and writes
+the energy ledger) and agreement.json (the same numbers); for a run with a discovery stage (its
+map.csv) also fig9_map.png and report.md's map of gaits. It reads the results folder and writes
 nothing else into it. Every input is read and checked, and every file made in memory, before the
 first file is written; a part that needs what the trace lacks (steady gait cycles, say) is left
 out, and report.md says which and why.
@@ -10,24 +11,30 @@ out, and report.md says which and why.
 
 from __future__ import annotations
 
+import csv
 import io as _io
 import json
-from collections.abc import Callable, Mapping
+import math
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, TypeVar
 
+import numpy as np
 from matplotlib.figure import Figure
 
 from walkopt import io, manifest
 from walkopt.analysis import gait
 from walkopt.analysis.export import FORCES, MOTION, opensim_files
 from walkopt.analysis.figures import (
+    GaitMap,
     animate,
+    best_walker_text,
     plot_activation_power,
     plot_angles_torques,
     plot_energy,
     plot_fsm,
     plot_grf,
+    plot_map,
     plot_units,
 )
 from walkopt.model.trace import TraceError
@@ -43,7 +50,8 @@ FIGURES: dict[str, Callable[[gait.Trace], Figure]] = {
     "fig8_activation_power.png": plot_activation_power,
 }
 ANIMATION, AGREEMENT, MARKDOWN = "gait.gif", "agreement.json", "report.md"
-OUTPUTS = (*FIGURES, ANIMATION, MOTION, FORCES, AGREEMENT, MARKDOWN)  # written in this order
+MAP_CSV, MAP_FIGURE = "map.csv", "fig9_map.png"  # a discovery stage's map of gaits, its figure
+OUTPUTS = (*FIGURES, MAP_FIGURE, ANIMATION, MOTION, FORCES, AGREEMENT, MARKDOWN)  # in this order
 ANALYSIS = (  # what `gait.summarize` gives, for the list of parts not computed
     "Table I's speed, stride time and step length, the agreement with human data (its tables "
     "and agreement.json) and c_mt by muscle"
@@ -75,6 +83,8 @@ ENERGY_KEYS: dict[str, tuple[str, ...]] = {
     "clutch_to_skeleton_J": CLUTCHES,
 }
 COST_KEY = "mechanical_cost_of_transport"
+# What the report reads of map.csv, besides each descriptor and its cell's centre, cell_<name>.
+MAP_COLUMNS = ("cost", "c_mt", "walked")
 
 T = TypeVar("T")
 
@@ -184,6 +194,21 @@ def energy_markdown(energy: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def map_markdown(gait_map: GaitMap) -> str:
+    """The map of gaits section of report.md: its figure and one line."""
+    counts = f"{len(gait_map.cost)} cells, {int(gait_map.walked.sum())} walker cells"
+    return (
+        f"## Map of gaits\n\n![{MAP_FIGURE}]({MAP_FIGURE})\n\n{MAP_CSV} (the discovery stage's "
+        f"archive, its scored rollouts): {counts}; {best_walker_text(gait_map)}."
+    )
+
+
+def _shown(found: Any) -> str:
+    """A value found where another was expected, as JSON, cut to 40 characters."""
+    shown = json.dumps(found)
+    return shown if len(shown) <= 40 else shown[:37] + "..."
+
+
 def _is_number(value: Any) -> bool:
     """A JSON number, or null (how summary.json writes NaN)."""
     return value is None or (isinstance(value, int | float) and not isinstance(value, bool))
@@ -204,9 +229,7 @@ def read_summary(path: Path) -> dict[str, Any]:
         raise ReportError(f"{path} does not hold a JSON object")
 
     def malformed(key: str, expected: str, found: Any) -> ReportError:
-        shown = json.dumps(found)
-        shown = shown if len(shown) <= 40 else shown[:37] + "..."
-        return ReportError(f"{path}: key {key}: expected {expected}, found {shown}")
+        return ReportError(f"{path}: key {key}: expected {expected}, found {_shown(found)}")
 
     if not _is_number(doc.get(COST_KEY)):
         raise malformed(COST_KEY, "a number or null", doc[COST_KEY])
@@ -230,6 +253,82 @@ def read_summary(path: Path) -> dict[str, Any]:
     return doc
 
 
+def _map_descriptors(path: Path, header: Sequence[str]) -> tuple[str, str]:
+    """The two descriptors of a map.csv header; ReportError naming a column it lacks."""
+    for column in MAP_COLUMNS:
+        if column not in header:
+            raise ReportError(f"{path}: column {column}: missing")
+    named = [c.removeprefix("cell_") for c in header if c.startswith("cell_")]
+    if len(named) != 2:
+        raise ReportError(
+            f"{path}: columns cell_<descriptor>: expected 2 (the cells' centres), found "
+            f"{len(named)}"
+        )
+    for name in named:
+        if name not in header:
+            raise ReportError(f"{path}: column {name}: missing (the members' {name})")
+    return named[0], named[1]
+
+
+def _map_number(path: Path, line: int, column: str, text: str | None, nan: bool = False) -> float:
+    """A number of map.csv, finite (or NaN where `nan`); ReportError naming file, column, line."""
+    text = text or ""  # a short row's missing value: None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.inf  # not a number: refused below
+    if math.isfinite(value) or (nan and math.isnan(value)):
+        return value
+    expected = "a number or nan" if nan else "a finite number"
+    raise ReportError(
+        f"{path}: column {column}, line {line}: expected {expected}, found {_shown(text)}"
+    )
+
+
+def _map_row(
+    path: Path, line: int, row: Mapping[str, str | None], descriptors: tuple[str, str]
+) -> tuple[list[float], list[float], float, float, bool]:
+    """One map.csv row: its centre, descriptors, cost, c_mt (finite for a walker) and walked."""
+    if row["walked"] not in ("True", "False"):
+        found = _shown(row["walked"] or "")
+        raise ReportError(
+            f"{path}: column walked, line {line}: expected True or False, found {found}"
+        )
+    walked = row["walked"] == "True"
+
+    def number(column: str, nan: bool = False) -> float:
+        """The row's number in `column`."""
+        return _map_number(path, line, column, row[column], nan)
+
+    return (
+        [number(f"cell_{d}") for d in descriptors],
+        [number(d) for d in descriptors],
+        number("cost"),
+        number("c_mt", nan=not walked),
+        walked,
+    )
+
+
+def read_map(path: Path) -> GaitMap | None:
+    """map.csv (a discovery stage's map of gaits), checked; None when absent; ReportError naming
+    the file (and the column) when it cannot be read or a column the report reads is malformed."""
+    if not path.exists():
+        return None
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            descriptors = _map_descriptors(path, reader.fieldnames or ())
+            rows = [_map_row(path, reader.line_num, row, descriptors) for row in reader]
+    except OSError as err:
+        raise ReportError(f"cannot read {path}: {err.strerror}") from err
+    except (csv.Error, UnicodeDecodeError) as err:
+        raise ReportError(f"cannot read {path}: not a CSV text file ({err})") from err
+    if not rows:
+        raise ReportError(f"{path} holds no cell (a header only)")
+    centre, value, cost, c_mt, walked = (np.asarray(column) for column in zip(*rows, strict=True))
+    return GaitMap(descriptors, centre, value, cost, c_mt, walked.astype(bool))
+
+
 def _png(fig: Figure) -> bytes:
     """A figure as PNG bytes."""
     buffer = _io.BytesIO()
@@ -237,17 +336,21 @@ def _png(fig: Figure) -> bytes:
     return buffer.getvalue()
 
 
-def read_inputs(run_dir: Path) -> tuple[gait.Trace, dict[str, Any]]:
-    """The trace and summary.json ({} when absent) of a results folder, checked; ReportError or
-    TraceError (both one line, naming the file) for a folder that cannot be reported on."""
+def read_inputs(run_dir: Path) -> tuple[gait.Trace, dict[str, Any], GaitMap | None]:
+    """The trace, summary.json ({} when absent) and map.csv (None when absent) of a results folder,
+    checked; ReportError or TraceError (both one line, naming the file) for a folder that cannot be
+    reported on."""
     if not run_dir.exists():
         raise ReportError(f"results folder not found: {run_dir}")
     if not run_dir.is_dir():
         raise ReportError(f"{run_dir} is not a folder (a results folder holds trace.npz)")
-    return load_trace(run_dir / "trace.npz"), read_summary(run_dir / "summary.json")
+    trace = load_trace(run_dir / "trace.npz")
+    return trace, read_summary(run_dir / "summary.json"), read_map(run_dir / MAP_CSV)
 
 
-def build_report(run_dir: Path, trace: gait.Trace, summary: Mapping[str, Any]) -> Report:
+def build_report(
+    run_dir: Path, trace: gait.Trace, summary: Mapping[str, Any], gait_map: GaitMap | None = None
+) -> Report:
     """Every file of the report of a results folder from its checked inputs (`read_inputs`), in
     memory."""
     summary_path = run_dir / "summary.json"
@@ -289,6 +392,9 @@ def build_report(run_dir: Path, trace: gait.Trace, summary: Mapping[str, Any]) -
         files[AGREEMENT] = (json.dumps(result, indent=2) + "\n").encode()  # jsonable already
     if "energy" in summary:
         sections.append(energy_markdown(summary["energy"]))
+    if gait_map is not None:
+        files[MAP_FIGURE] = _png(plot_map(gait_map))
+        sections.append(map_markdown(gait_map))
     figures = "\n".join(
         f"![{name}]({name})" for name in (*FIGURES, ANIMATION) if files.get(name) is not None
     )
@@ -307,12 +413,12 @@ def write_report(run_dir: str | Path, out: str | Path | None = None) -> tuple[Pa
     it is made; returns the folder and the lines saying what was not computed and why. A file of an
     earlier report that this one does not have is removed."""
     run_dir = Path(run_dir)
-    trace, summary = read_inputs(run_dir)
+    trace, summary, gait_map = read_inputs(run_dir)
     out = run_dir / "report" if out is None else Path(out)
     existing = next(p for p in (out, *out.parents) if p.exists())
     if not existing.is_dir():  # found before the report is made, not after
         raise ReportError(f"cannot create folder {out}: {existing} is a file")
-    report = build_report(run_dir, trace, summary)
+    report = build_report(run_dir, trace, summary, gait_map)
     try:
         out.mkdir(parents=True, exist_ok=True)
         _own(run_dir, out)
