@@ -6,7 +6,8 @@ CGM2.3, Fig. 4), fig5_units.png (unit forces/torques vs Perry EMG on-periods, Fi
 fig6_energy.png (the energy flows), fig7_grf.png (ground reaction forces vs Winter),
 fig8_activation_power.png (activations, joint powers), gait.gif (stick figure), report.md (Table I,
 the agreement numbers, the energy ledger), agreement.json, and the gait as OpenSim files:
-motion.mot (coordinates) and grf.sto (ground reaction forces). A result without steady gait cycles
+motion.mot (coordinates) and grf.sto (ground reaction forces); for a run with a discovery stage,
+fig9_map.png (the map of gaits of its map.csv). A result without steady gait cycles
 (a faller's, a short job's) gets the parts that need none; report.md and stdout say which parts
 were not computed and why. Bad input gives a one-line error and exit status 2 before any file is
 written.
