@@ -54,8 +54,8 @@ def test_sphere_run_writes_every_artifact(config, tmp_path, capsys):
     assert run(config, out) == 0
     stdout = capsys.readouterr().out
     assert f"results: {out}" in stdout
-    for name in runs.ARTIFACTS:
-        assert (out / name).is_file(), name
+    for name in runs.ARTIFACTS:  # map.csv only after a discovery stage
+        assert (out / name).is_file() == (name != "map.csv"), name
     assert not list(out.glob(".*.tmp"))
 
     resolved = load_config(out / "config.yaml")
