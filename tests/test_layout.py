@@ -15,6 +15,8 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "walkopt"
 # Levels: a module may import walkopt modules of its own level or below, never above.
 LEVELS = {
     "io": 0,
+    "manifest": 0,
+    "yaml12": 0,
     "model": 0,
     "config": 1,
     "analysis": 2,
