@@ -168,3 +168,49 @@ def test_bad_discovery_settings_are_one_line_errors(tmp_path, capsys, change, me
 def test_descriptors_must_fit_the_problem():
     with pytest.raises(ConfigError, match="do not describe the sphere problem"):
         parse_config({"problem": "sphere", "stages": [{"name": "d", "kind": "discovery"}]})
+
+
+MAP = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
+MAP = MAP / "discovery_curriculum_seed0_map.csv"
+
+
+def test_a_cell_of_the_map_is_a_parameter_set():
+    from walkopt.model import params
+
+    rows = list(csv.DictReader(MAP.open()))
+    row = rows[3]
+    p = params.from_map(MAP, int(row["cell"]))
+    np.testing.assert_allclose(p, [float(row[n]) for n in params.NAMES], rtol=1e-6)
+    with pytest.raises(params.ParamsError, match="has no cell 99999"):
+        params.from_map(MAP, 99999)
+
+
+@pytest.mark.parametrize("edge", [0.0, 1.0])
+def test_a_point_on_the_box_edge_round_trips_through_a_parameter_file(tmp_path, edge):
+    """to_physical of the box's edge is the bound in float32, a hair outside it in float64; the
+    search presses against l_opt_ap's lower bound, so its best_params.json must load."""
+    from walkopt.model import params
+
+    physical = np.asarray(params.to_physical(np.full(params.DIM, edge, np.float32)))
+    params.save_json(tmp_path / "p.json", physical)
+    loaded = params.load_json(tmp_path / "p.json")
+    bound = [p.upper if edge else p.lower for p in params.PARAMETERS]
+    np.testing.assert_allclose(loaded, bound, rtol=1e-6)
+    assert all(p.lower <= v <= p.upper for p, v in zip(params.PARAMETERS, loaded, strict=True))
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--map", str(MAP)], "--map and --cell go together"),
+        (["--cell", "3"], "--map and --cell go together"),
+        (["--map", str(MAP), "--cell", "99999"], f"map {MAP} has no cell 99999"),
+        (["--params", "p.json", "--map", str(MAP), "--cell", "1"], "use either --params or"),
+    ],
+)
+def test_evaluate_a_cell_bad_input(capsys, args, message):
+    from walkopt import evaluate
+
+    assert evaluate.main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err

@@ -1,4 +1,5 @@
-"""`python -m walkopt.evaluate [--config FILE] [--params FILE.json] [--json] [--trace FILE.npz]`.
+"""`python -m walkopt.evaluate [--config F] [--params P.json | --map MAP.csv --cell N] [--json]
+[--trace T.npz]`.
 
 Runs one rollout of the full model and prints its metrics (with --json: one JSON object); --trace
 saves the per-step signals (joint angles and torques, every unit's force, activations, FSM states,
@@ -35,6 +36,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--params", type=cli.path, help="parameter file (JSON); default: the walking default set"
     )
+    ap.add_argument("--map", type=cli.path, help="a discovery run's map.csv (with --cell)")
+    ap.add_argument("--cell", type=int, help="the map's cell to evaluate (its `cell` column)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--trace", type=cli.path, help="write the rollout's trace to this .npz file")
     return ap
@@ -126,13 +129,23 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     try:
         args = _parser().parse_args(argv)
+        if (args.map is None) != (args.cell is None):
+            raise cli.UsageError("--map and --cell go together")
+        if args.map is not None and args.params is not None:
+            raise cli.UsageError("use either --params or --map with --cell")
     except cli.UsageError as e:
         return cli.fail(PROG, str(e))
     from walkopt.model import params  # imports jax; its errors are known before any rollout
 
     try:
         cfg = config_mod.load_config(args.config) if args.config else config_mod.parse_config({})
-        physical = params.load_json(args.params) if args.params else params.defaults()
+        physical = (
+            params.from_map(args.map, args.cell)
+            if args.map is not None
+            else params.load_json(args.params)
+            if args.params
+            else params.defaults()
+        )
     except (config_mod.ConfigError, params.ParamsError) as e:
         return cli.fail(PROG, str(e))
     problem = _unwritable(args.trace) if args.trace is not None else None

@@ -21,6 +21,7 @@ Two parameter sets:
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import json
 import math
@@ -322,6 +323,11 @@ def load_json(path: str | Path) -> np.ndarray:
     or is out of bounds, a wrong unit.
     """
     where = f"parameter file {path}"
+    return from_doc(_read_json(path, where), where)
+
+
+def _read_json(path: str | Path, where: str) -> _Object:
+    """A parameter file's JSON object (`where` names it in errors)."""
     try:
         data = Path(path).read_bytes()
     except OSError as e:
@@ -341,6 +347,30 @@ def load_json(path: str | Path) -> np.ndarray:
         raise ParamsError(f"{where} is not valid JSON: {reason}") from None
     if not isinstance(doc, dict):
         raise ParamsError(f"{where}: expected a JSON object, got {_short(doc)}")
+    return doc
+
+
+def from_map(path: str | Path, cell: int) -> np.ndarray:
+    """The physical parameters of one cell of a discovery stage's map.csv (its named columns)."""
+    where = f"map {path}"
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            row = next((r for r in csv.DictReader(f) if r.get("cell") == str(cell)), None)
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise ParamsError(f"cannot read {where}: {getattr(e, 'strerror', None) or e}") from None
+    if row is None:
+        raise ParamsError(f"{where} has no cell {cell}")
+    doc = _Object()
+    for name in NAMES:
+        try:
+            doc[name] = float(row[name])
+        except (KeyError, TypeError, ValueError):
+            raise ParamsError(f"{where}: cell {cell} has no number in column {name!r}") from None
+    return from_doc(doc, f"{where}: cell {cell}")
+
+
+def from_doc(doc: _Object, where: str) -> np.ndarray:
+    """A parameter document (see `load_json`) -> physical vector; `where` names it in errors."""
 
     def known(name: object, at: str) -> str:
         if not isinstance(name, str):
@@ -400,9 +430,10 @@ def load_json(path: str | Path) -> np.ndarray:
         number = _number(value)
         if number is None or not math.isfinite(number):
             raise ParamsError(f"{at} must be a finite number, got {_short(value)}")
-        if not p.lower <= number <= p.upper:
+        slack = BOUND_ROUNDING * (p.upper - p.lower)
+        if not p.lower - slack <= number <= p.upper + slack:
             raise ParamsError(f"{at} = {_short(value)} {p.unit} is outside [{p.lower}, {p.upper}]")
-        out[INDEX[name]] = number
+        out[INDEX[name]] = min(max(number, p.lower), p.upper)
     missing = [n for n in NAMES if n not in seen]
     if missing:
         raise ParamsError(
@@ -413,6 +444,9 @@ def load_json(path: str | Path) -> np.ndarray:
     return out
 
 
+BOUND_ROUNDING = 1e-6
+"""A value this far (of its range) outside a bound is the float32 rounding of the bound itself
+(`to_physical` of the box's edge), and is read as the bound."""
 NORMALIZED_TOLERANCE = 1e-4
 """How far a file's `normalized` may be from its values' (float32 rounding is about 1e-7)."""
 
