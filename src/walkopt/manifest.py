@@ -21,7 +21,7 @@ class ManifestError(ValueError):
 
 
 def read(folder: Path) -> tuple[str, ...] | None:
-    """The files walkopt owns in `folder` (paths relative to it), or None when it has no manifest."""
+    """The files walkopt owns in `folder` (relative to it); None when it has no manifest."""
     path = Path(folder) / NAME
     if not path.is_file():
         return None

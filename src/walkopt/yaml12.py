@@ -119,7 +119,8 @@ def load(text: str) -> Any:
             return None
         if _size(node, MAX_NODES) > MAX_NODES:
             raise YAMLError(
-                f"its aliases expand to more than {MAX_NODES} values (line {node.start_mark.line + 1})"
+                f"its aliases expand to more than {MAX_NODES} values "
+                f"(line {node.start_mark.line + 1})"
             )
         return loader.construct_document(node)
     except yaml.YAMLError as e:
