@@ -37,7 +37,7 @@ def _parser() -> argparse.ArgumentParser:
         "--params", type=cli.path, help="parameter file (JSON); default: the walking default set"
     )
     ap.add_argument("--map", type=cli.path, help="a discovery run's map.csv (with --cell)")
-    ap.add_argument("--cell", type=int, help="the map's cell to evaluate (its `cell` column)")
+    ap.add_argument("--cell", type=int, help="the map's cell to evaluate (its cell column)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--trace", type=cli.path, help="write the rollout's trace to this .npz file")
     return ap
