@@ -1,31 +1,66 @@
-# The main job: a staged search for a robust, economical walker at human walking speed, around the
-# walking default parameter set (params.defaults()). Every key left out has its built-in default
-# (docs/configuration.md); the results and their history are in docs/results.md.
+# The main job: the search from the literature set alone. A map of gaits over speed x step length
+# at 3 gait cycles, then one at 10 from its cells, then economy and robustness at human speed from
+# the map's best cells, then the final pick at half the time step. Every key left out has its
+# built-in default (docs/configuration.md); the results are in docs/results.md.
 #   python -m walkopt.search configs/default.yaml
 problem: walking
 ga:
-  start: default              # around the walking default set, not the literature set
-  algorithm: SAMR_GA          # self-adaptive mutation rates (docs/results.md: the GAs compared)
+  start: literature           # the paper's start: nothing found by an earlier search
+  algorithm: SAMR_GA
   population: 128
-  init_std: 0.01              # the walking island is narrow: at 0.01 about 60 % of the start
-                              # set's neighbours walk 10 cycles, at 0.04 about 10 %
-  mutation_std: 0.01          # the initial mutation std (adapted per member)
 cost:
-  speed_range_m_s: [1.1, 1.4] # human walking speeds: 1 per m/s outside the band is added to c_mt
+  speed_range_m_s: [1.1, 1.4] # human walking speeds (the later stages)
 stages:
-  - name: speed               # to human speed and economy, from the nominal start
+  - name: discover            # MAP-Elites over speed x step length, 3 gait cycles, at 1 ms
+    kind: discovery
+    simulation:
+      timestep_s: 0.001
+      gait_cycles: 3
+      time_limit_s: 8.0
+    cost:
+      speed_range_m_s: null   # the paper's cost: the map spans every speed
+    discovery:
+      batch: 1024
+      generations: 30
+      init_std: 0.15
+      iso_std: 0.03
+  - name: map                 # MAP-Elites at 10 gait cycles from every cell of the first map
+    kind: discovery
+    simulation:
+      timestep_s: 0.001
+    cost:
+      speed_range_m_s: null
+    discovery:
+      batch: 256
+      generations: 10
+      starts: 256
+      init_std: 0.02
+      iso_std: 0.01
+  - name: walk                # human speed, around the 10-cycle map's 16 best cells, still at 1 ms
+    simulation:
+      timestep_s: 0.001
     ga:
-      generations: 24
+      generations: 10
+      init_std: 0.02
+      mutation_std: 0.02
+      starts: 16
+  - name: speed               # economy at human speed, at the reported time step (0.5 ms)
+    ga:
+      generations: 12
+      init_std: 0.01
+      mutation_std: 0.01
+      starts: 4
   - name: robust              # the same cost from the worst of three start speeds
     simulation:
       start_speed_factors: [0.95, 1.0, 1.05]
     ga:
-      generations: 10
+      generations: 6
       init_std: 0.005
+      mutation_std: 0.01
 refine:
-  method: none                # docs/results.md: what the refinement gains per rollout
+  method: none
 pick:
-  candidates: 16              # walkers tried at half the time step (seed 3 needed its 10th best)
-  restarts: 2                 # no walker passes: the robust stage again at half the time step
+  candidates: 16
+  restarts: 1
 output:
-  dir: ../runs/default        # relative to this file's folder, as every path in a config
+  dir: ../runs/default

@@ -34,17 +34,22 @@ def write(tmp_path: Path, text: str) -> Path:
     return path
 
 
-def test_default_yaml_is_the_staged_search():
+def test_default_yaml_is_the_search_from_the_literature_set():
     cfg = load_config(ROOT / "configs" / "default.yaml")
     stages = cfg.stage_configs()
-    assert [name for name, _ in stages] == ["speed", "robust"]
-    first, last = stages[0][1], stages[-1][1]
-    assert first.ga.start == last.ga.start == "default"  # around the walking set
-    assert first.simulation.start_speed_factors == (1.0,)
+    assert [name for name, _ in stages] == ["discover", "map", "walk", "speed", "robust"]
+    assert [cfg.stage_kind(i) for i in range(5)] == ["discovery", "discovery"] + ["ga"] * 3
+    first, second, last = stages[0][1], stages[1][1], stages[-1][1]
+    assert first.ga.start == "literature"  # nothing found by an earlier search
+    assert (first.simulation.gait_cycles, second.simulation.gait_cycles) == (3, 10)
+    assert first.cost.speed_range_m_s is None and second.cost.speed_range_m_s is None
+    assert second.discovery.starts >= 256  # every cell of the first map (16 x 16)
+    assert [c.simulation.timestep_s for _, c in stages] == [0.001] * 3 + [0.0005] * 2
     assert len(last.simulation.start_speed_factors) == 3  # robust: the worst of three starts
-    assert first.cost == last.cost and first.cost.speed_range_m_s == (1.1, 1.4)
-    assert cfg.pick.restarts == 2  # no walker passes: the robust stage at dt / 2, then dt / 4
+    assert last.cost.speed_range_m_s == (1.1, 1.4)
     assert cfg.output.dir == str(ROOT / "runs" / "default")  # ../runs/default from configs/
+    polish = load_config(ROOT / "configs" / "polish.yaml")  # the previous main job
+    assert polish.start() == "default" and polish.pick.restarts == 2
 
 
 def test_shipped_configs_load():
@@ -67,7 +72,8 @@ def test_every_shipped_config_loads_from_any_working_folder(monkeypatch, tmp_pat
             assert Path(cfg.ga.start).is_absolute() and Path(cfg.ga.start).is_file(), name
             params.load_json(cfg.ga.start)
         assert Path(cfg.output.dir) == ROOT / "runs" / name, name
-    assert loaded["default"].ga.start == "default" and loaded["paper"].ga.start == "literature"
+    assert loaded["polish"].ga.start == "default" and loaded["paper"].ga.start == "literature"
+    assert loaded["default"].start() == "literature"
 
 
 def test_relative_paths_are_read_from_the_config_folder(monkeypatch, tmp_path):

@@ -140,9 +140,50 @@ def test_a_discovery_run_resumes_to_the_identical_archive(tmp_path):
     assert summary["stages"][0]["cells"] == 25
 
 
+def test_a_second_map_starts_from_every_cell_of_the_first():
+    """A discovery stage after another takes the first map's `discovery.starts` cheapest cells as
+    its initial population's first members, re-scored on its own problem; the rest are copies
+    around them in turn. With one start it is the first stage's initialization."""
+    cfg = parse_config(sphere_config(Path("unused"), 5)).stage_configs()[0][1]
+    objective = synthetic.sphere()
+    first = discovery.init(objective, cfg, np.full((1, 19), 0.05, np.float32))
+    for _ in range(5):
+        first, _ = discovery.generation(objective, cfg, first)
+    cells = discovery.result(first, 100, "discover")
+    assert len(cells) == first.archive.filled.size > 4
+    d = cfg.discovery.model_copy(update={"starts": 100, "batch": 64, "init_std": 0.0})
+    second = discovery.init(
+        objective, cfg.model_copy(update={"discovery": d}), [c.x for c in cells]
+    )
+    a = second.archive
+    assert a.filled.size == len(cells)  # every cell again, each with its own member
+    assert sorted(a.cost[a.filled]) == pytest.approx(sorted(c.search_cost for c in cells))
+    alone = discovery.init(objective, cfg, np.full((1, 19), 0.05, np.float32))
+    again = discovery.init(objective, cfg, np.full(19, 0.05, np.float32))
+    assert np.array_equal(alone.archive.x, again.archive.x)
+
+
+def test_a_run_with_two_maps_hands_the_first_maps_cells_to_the_second(tmp_path):
+    """The driver gives a discovery stage the previous stage's best `discovery.starts` points:
+    the second map, started from all 25 cells with no noise, begins with the first map's best."""
+    doc = sphere_config(tmp_path / "run", 6)
+    second = {**doc["stages"][0], "name": "map2"}
+    second["discovery"] = {**second["discovery"], "starts": 25, "init_std": 0.0, "generations": 1}
+    doc["stages"].insert(1, second)
+    out = driver.search(parse_config(doc), make_objective, False, True, lambda: False)
+    assert out.complete
+    stages = {s["stage"]: s for s in out.summary["stages"]}
+    assert (
+        stages["map2"]["cells"] == 25 and stages["map2"]["best_cost"] <= stages["map"]["best_cost"]
+    )
+    rows = list(csv.DictReader((tmp_path / "run" / "history.csv").open()))
+    assert [r["stage"] for r in rows].count("map2") == 1
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [
+        ({"starts": 0}, "discovery.starts: must be >= 1"),
         ({"descriptors": ["speed_m_s", "speed_m_s"]}, "discovery.descriptors: must differ"),
         ({"descriptors": ["speed", "step_length_m"]}, "discovery.descriptors.0: must be"),
         ({"bins": [0, 4]}, "discovery.bins: each must be in 1..1000, got 0"),

@@ -26,6 +26,7 @@ LEVELS = {
     "evaluate": 4,
     "report": 4,
     "body": 4,
+    "sweep": 4,
 }
 
 

@@ -15,8 +15,8 @@ import pytest
 from PIL import Image
 
 from walkopt import report
-from walkopt.analysis import figures, gait
-from walkopt.analysis.report import FIGURES, ReportError, markdown, read_map
+from walkopt.analysis import figures, gait, speed_sweep
+from walkopt.analysis.report import FIGURES, ReportError, markdown, read_map, read_sweep
 from walkopt.model import body, params
 from walkopt.model.reference import WINTER_STRIDE
 from walkopt.model.trace import AXES, SHAPES
@@ -442,3 +442,59 @@ def test_read_map_names_the_column_and_line(tmp_path, drop, replace, says):
         read_map(path)
     assert str(err.value).startswith(f"{path}: {says}")
     assert read_map(tmp_path / "absent.csv") is None
+
+
+# A sweep.csv as `walkopt.sweep` writes it: a column with no verified walker, then two walkers.
+SWEEP_ROWS = (
+    (0.85, 86, 3, False, "", "", "", "", "", 0.06),
+    (1.05, 136, 1, True, 1.05, 1.25, 0.66, 0.058, 0.004, 0.059),
+    (1.25, 170, 2, True, 1.26, 1.18, 0.74, 0.066, 0.011, 0.069),
+)
+
+
+def write_sweep(run: Path, **replace: object) -> Path:
+    """SWEEP_ROWS as RUN/sweep.csv, the first walker's values of `replace` in place of its own."""
+    rows = [dict(zip(speed_sweep.COLUMNS, r, strict=True)) for r in SWEEP_ROWS]
+    rows[1].update(replace)
+    with (run / "sweep.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=speed_sweep.COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    return run / "sweep.csv"
+
+
+def test_a_swept_run_gets_its_speed_sweep_beside_the_human_relation(tmp_path):
+    """fig10_sweep.png, and report.md's sweep table: a row per column, '-' where none passed;
+    the figure's human curve is s = 0.77 m (v / 1.27 m/s)^0.42 (Kuo 2001), by hand at 1.0 m/s."""
+    run = short_run(tmp_path)
+    write_sweep(run)
+    proc = run_report(run)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    with Image.open(run / "report" / "fig10_sweep.png") as png:
+        assert png.format == "PNG"
+    md = (run / "report" / "report.md").read_text()
+    table = md[md.index("## Speed sweep") :].split("\n## ")[0].strip().splitlines()[-3:]
+    assert table == [
+        "| 0.85 | no | - | - | - | - |",
+        "| 1.05 | yes | 1.050 | 1.250 | 0.660 | 0.058 |",
+        "| 1.25 | yes | 1.260 | 1.180 | 0.740 | 0.066 |",
+    ]
+    assert gait.human_step_length(1.0) == pytest.approx(0.77 * (1.0 / 1.27) ** 0.42)
+    assert gait.human_stride_time(1.27) == pytest.approx(2 * 0.77 / 1.27)
+    fig = figures.plot_sweep(read_sweep(run / "sweep.csv"))
+    step = fig.axes[0].lines[0]
+    assert list(step.get_xdata()) == [1.05, 1.26] and list(step.get_ydata()) == [0.66, 0.74]
+    assert "2 of 3 speed columns" in fig.texts[0].get_text()
+
+
+def test_a_malformed_sweep_is_refused_before_any_file_is_written(tmp_path):
+    """A verified walker without a speed: one line naming the file, column and line; no report."""
+    run = tmp_path / "run"
+    shutil.copytree(EXAMPLE, run, ignore=shutil.ignore_patterns("report"))
+    path = write_sweep(run, speed="")
+    line = one_line_error(run_report(run))
+    assert f"{path}: column speed, line 3: expected a finite number" in line
+    assert not (run / "report").exists()
+    write_sweep(run, passed="maybe")
+    with pytest.raises(ReportError, match="column passed, line 3: expected True or False"):
+        read_sweep(path)

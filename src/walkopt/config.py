@@ -198,6 +198,9 @@ class Discovery(_Section):
     iso_std: float = Field(0.02, ge=0.0, le=1.0)
     line_std: float = Field(0.2, ge=0.0, le=10.0)
     """Iso+LineDD mutation: x_i + N(0, iso_std) + N(0, line_std) (x_j - x_i)."""
+    starts: int = Field(1, ge=1, le=1_000_000)
+    """A stage after the first starts around the previous stage's best `starts` points (another
+    map's cheapest cells): they are its initial population's first members, re-scored."""
     seed: int = Field(0, ge=0, lt=2**32)
 
     @model_validator(mode="after")

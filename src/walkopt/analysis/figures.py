@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 
 from walkopt.analysis import gait
 from walkopt.analysis.gait import Trace
+from walkopt.analysis.speed_sweep import Sweep
 from walkopt.model import reference
 from walkopt.model.reference import PCT
 from walkopt.model.trace import TraceError
@@ -552,4 +553,37 @@ def plot_map(gait_map: GaitMap) -> Figure:
         axis.set_label_text(f"{label} ({unit})" if unit else label)
     counts = f"{len(m.cost)} cells, {int(m.walked.sum())} walkers"
     ax.set_title(f"map of gaits: {counts}\n{best_walker_text(m)}", fontsize=10)
+    return fig
+
+
+def plot_sweep(sweep: Sweep) -> Figure:
+    """Fig. 10: the verified walkers' step length, stride time and c_mt over their speed, beside
+    the human's preferred relation (`gait.human_step_length`) and Table I's gaits."""
+    fig = Figure(figsize=(11, 3.6), layout="constrained")
+    axes = fig.subplots(1, 3)
+    ok = sweep.passed
+    v = np.linspace(0.7, 1.7, 50)
+    panels = (
+        ("step length (m)", sweep.step_length, gait.human_step_length(v), "step_length"),
+        ("stride time (s)", sweep.stride_time, gait.human_stride_time(v), "stride_time"),
+        ("c_mt", sweep.c_mt, None, "mechanical_cost_of_transport"),
+    )
+    for ax, (label, model, relation, key) in zip(axes, panels, strict=True):
+        ax.plot(sweep.speed[ok], model[ok], "o-", color="C0", label="model, verified walkers")
+        if relation is not None:
+            ax.plot(v, relation, "--", color="0.4", label="human, s ~ v^0.42 (Kuo 2001)")
+        for who, marker in (("model", "*"), ("human", "D")):
+            point = gait.TABLE1_PAPER[who]
+            ax.plot(point["speed"], point[key], marker, color="black", linestyle="none")
+        ax.set_xlabel("speed (m/s)")
+        ax.set_ylabel(label)
+    axes[0].legend(fontsize=8, frameon=False)
+    for who in ("model", "human"):
+        point = gait.TABLE1_PAPER[who]
+        where = (point["speed"], point["mechanical_cost_of_transport"])
+        axes[2].annotate(f"Table I {who}", where, xytext=(6, 6), textcoords="offset points")
+    fig.suptitle(
+        f"speed sweep: {int(ok.sum())} of {len(ok)} speed columns with a verified walker",
+        fontsize=10,
+    )
     return fig

@@ -64,6 +64,23 @@ TABLE1_PAPER: dict[str, dict[str, float]] = {
         "mechanical_cost_of_transport": 0.055,
     },
 }
+STEP_SPEED_EXPONENT = 0.42
+"""Preferred human step length over walking speed, s ~ v^0.42 (Kuo 2001, J Biomech Eng 123:264,
+from the data of Grieve 1968; data/SOURCES.md), scaled through Table I's human gait."""
+
+
+def human_step_length(speed: np.ndarray) -> np.ndarray:
+    """The human's preferred step length (m) at a speed (m/s): Table I's human step at its speed,
+    scaled by (v / v_human)^STEP_SPEED_EXPONENT."""
+    human = TABLE1_PAPER["human"]
+    return human["step_length"] * (np.asarray(speed) / human["speed"]) ** STEP_SPEED_EXPONENT
+
+
+def human_stride_time(speed: np.ndarray) -> np.ndarray:
+    """The human's stride time (s) at a speed: two preferred steps over the speed."""
+    return 2.0 * human_step_length(speed) / np.asarray(speed)
+
+
 TABLE1_ROWS = (
     ("speed", "walking speed (m/s)"),
     ("stride_time", "stride time (s)"),

@@ -3,7 +3,8 @@
 `write_report` writes into RUN_DIR/report/ (or another folder): fig3_fsm.png to
 fig8_activation_power.png, gait.gif, the OpenSim files, report.md (Table I, the agreement tables,
 the energy ledger) and agreement.json (the same numbers); for a run with a discovery stage (its
-map.csv) also fig9_map.png and report.md's map of gaits. It reads the results folder and writes
+map.csv) also fig9_map.png and report.md's map of gaits, and for a swept one (sweep.csv,
+`walkopt.sweep`) fig10_sweep.png and its table. It reads the results folder and writes
 nothing else into it. Every input is read and checked, and every file made in memory, before the
 first file is written; a part that needs what the trace lacks (steady gait cycles, say) is left
 out, and report.md says which and why.
@@ -35,8 +36,12 @@ from walkopt.analysis.figures import (
     plot_fsm,
     plot_grf,
     plot_map,
+    plot_sweep,
     plot_units,
 )
+from walkopt.analysis.speed_sweep import COLUMNS as SWEEP_COLUMNS
+from walkopt.analysis.speed_sweep import SWEEP as SWEEP_CSV
+from walkopt.analysis.speed_sweep import Sweep
 from walkopt.model.trace import TraceError
 from walkopt.model.trace import load as load_trace
 from walkopt.model.vocab import CLUTCHES, JOINTS, MUSCLES, UNITS
@@ -51,7 +56,8 @@ FIGURES: dict[str, Callable[[gait.Trace], Figure]] = {
 }
 ANIMATION, AGREEMENT, MARKDOWN = "gait.gif", "agreement.json", "report.md"
 MAP_CSV, MAP_FIGURE = "map.csv", "fig9_map.png"  # a discovery stage's map of gaits, its figure
-OUTPUTS = (*FIGURES, MAP_FIGURE, ANIMATION, MOTION, FORCES, AGREEMENT, MARKDOWN)  # in this order
+SWEEP_FIGURE = "fig10_sweep.png"  # the speed sweep of sweep.csv (`walkopt.sweep`)
+OUTPUTS = (*FIGURES, MAP_FIGURE, SWEEP_FIGURE, ANIMATION, MOTION, FORCES, AGREEMENT, MARKDOWN)
 ANALYSIS = (  # what `gait.summarize` gives, for the list of parts not computed
     "Table I's speed, stride time and step length, the agreement with human data (its tables "
     "and agreement.json) and c_mt by muscle"
@@ -336,20 +342,81 @@ def _png(fig: Figure) -> bytes:
     return buffer.getvalue()
 
 
-def read_inputs(run_dir: Path) -> tuple[gait.Trace, dict[str, Any], GaitMap | None]:
-    """The trace, summary.json ({} when absent) and map.csv (None when absent) of a results folder,
-    checked; ReportError or TraceError (both one line, naming the file) for a folder that cannot be
-    reported on."""
+def read_sweep(path: Path) -> Sweep | None:
+    """sweep.csv (`walkopt.sweep`), checked; None when absent; ReportError naming the file, the
+    column and the line of a malformed value."""
+    if not path.exists():
+        return None
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            if tuple(reader.fieldnames or ()) != SWEEP_COLUMNS:
+                raise ReportError(f"{path}: expected the columns {', '.join(SWEEP_COLUMNS)}")
+            rows = [(reader.line_num, row) for row in reader]
+    except OSError as err:
+        raise ReportError(f"cannot read {path}: {err.strerror}") from err
+    except (csv.Error, UnicodeDecodeError) as err:
+        raise ReportError(f"cannot read {path}: not a CSV text file ({err})") from err
+    columns: dict[str, list] = {name: [] for name in Sweep._fields}
+    for line, row in rows:
+        if row["passed"] not in ("True", "False"):
+            found = _shown(row["passed"] or "")
+            raise ReportError(
+                f"{path}: column passed, line {line}: expected True or False, found {found}"
+            )
+        passed = row["passed"] == "True"
+        columns["passed"].append(passed)
+        columns["column"].append(_map_number(path, line, "cell_speed_m_s", row["cell_speed_m_s"]))
+        for field, column in zip(Sweep._fields[2:], SWEEP_COLUMNS[4:8], strict=True):
+            text = row[column] if passed else (row[column] or "nan")
+            columns[field].append(_map_number(path, line, column, text, nan=not passed))
+    return Sweep(**{k: np.asarray(v, bool if k == "passed" else float) for k, v in columns.items()})
+
+
+def sweep_markdown(sweep: Sweep) -> str:
+    """The speed sweep section of report.md: its figure and a row per speed column."""
+    lines = [
+        "## Speed sweep",
+        "",
+        f"![{SWEEP_FIGURE}]({SWEEP_FIGURE})",
+        "",
+        (
+            f"{SWEEP_CSV} (`walkopt.sweep`): per speed column of the map, the cheapest walker "
+            "that keeps its gait at half the time step; its values at the reported step."
+        ),
+        "",
+        "| column (m/s) | verified | speed (m/s) | stride (s) | step (m) | c_mt |",
+        "|---|---|---|---|---|---|",
+    ]
+    for i, column in enumerate(sweep.column):
+        values = (sweep.speed, sweep.stride_time, sweep.step_length, sweep.c_mt)
+        cells = [gait.fmt(float(v[i])) if sweep.passed[i] else "-" for v in values]
+        verified = "yes" if sweep.passed[i] else "no"
+        lines.append(f"| {column:.2f} | {verified} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def read_inputs(
+    run_dir: Path,
+) -> tuple[gait.Trace, dict[str, Any], GaitMap | None, Sweep | None]:
+    """The trace, summary.json ({} when absent), map.csv and sweep.csv (None when absent) of a
+    results folder, checked; ReportError or TraceError (both one line, naming the file) for a
+    folder that cannot be reported on."""
     if not run_dir.exists():
         raise ReportError(f"results folder not found: {run_dir}")
     if not run_dir.is_dir():
         raise ReportError(f"{run_dir} is not a folder (a results folder holds trace.npz)")
     trace = load_trace(run_dir / "trace.npz")
-    return trace, read_summary(run_dir / "summary.json"), read_map(run_dir / MAP_CSV)
+    summary = read_summary(run_dir / "summary.json")
+    return trace, summary, read_map(run_dir / MAP_CSV), read_sweep(run_dir / SWEEP_CSV)
 
 
 def build_report(
-    run_dir: Path, trace: gait.Trace, summary: Mapping[str, Any], gait_map: GaitMap | None = None
+    run_dir: Path,
+    trace: gait.Trace,
+    summary: Mapping[str, Any],
+    gait_map: GaitMap | None = None,
+    sweep: Sweep | None = None,
 ) -> Report:
     """Every file of the report of a results folder from its checked inputs (`read_inputs`), in
     memory."""
@@ -395,6 +462,9 @@ def build_report(
     if gait_map is not None:
         files[MAP_FIGURE] = _png(plot_map(gait_map))
         sections.append(map_markdown(gait_map))
+    if sweep is not None:
+        files[SWEEP_FIGURE] = _png(plot_sweep(sweep))
+        sections.append(sweep_markdown(sweep))
     figures = "\n".join(
         f"![{name}]({name})" for name in (*FIGURES, ANIMATION) if files.get(name) is not None
     )
@@ -413,12 +483,12 @@ def write_report(run_dir: str | Path, out: str | Path | None = None) -> tuple[Pa
     it is made; returns the folder and the lines saying what was not computed and why. A file of an
     earlier report that this one does not have is removed."""
     run_dir = Path(run_dir)
-    trace, summary, gait_map = read_inputs(run_dir)
+    trace, summary, gait_map, sweep = read_inputs(run_dir)
     out = run_dir / "report" if out is None else Path(out)
     existing = next(p for p in (out, *out.parents) if p.exists())
     if not existing.is_dir():  # found before the report is made, not after
         raise ReportError(f"cannot create folder {out}: {existing} is a file")
-    report = build_report(run_dir, trace, summary, gait_map)
+    report = build_report(run_dir, trace, summary, gait_map, sweep)
     try:
         out.mkdir(parents=True, exist_ok=True)
         _own(run_dir, out)

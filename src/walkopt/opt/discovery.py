@@ -1,7 +1,9 @@
 """The discovery stage: MAP-Elites (`opt/archive.py`) over two gait descriptors, so that the search
 keeps gaits of every speed and step length alive instead of polishing one island.
 
-It starts from a population of `discovery.batch` candidates around the start point; each
+It starts from a population of `discovery.batch` candidates around the start point (or around
+the previous stage's best `discovery.starts` points, which it re-scores: a map at 10 gait cycles
+from a map at 3); each
 generation asks `batch` Iso+LineDD mutations of archive members, scores them with the stage's
 objective (fallers are cheap: a rollout stops at the fall) and keeps the cheapest per cell. Its
 result is the archive's cheapest cells, which the next stage starts around (`ga.starts`).
@@ -63,13 +65,15 @@ def _insert(
     return DiscoveryState(new, gen), changed
 
 
-def init(objective: Objective, cfg: Config, x0: np.ndarray) -> DiscoveryState:
-    """Evaluate `discovery.batch` candidates around x0 (x0 itself first) into an empty archive."""
+def init(objective: Objective, cfg: Config, centers: np.ndarray) -> DiscoveryState:
+    """Evaluate `discovery.batch` candidates into an empty archive: the centers [n, dim] themselves
+    (at most `batch` of them), then N(0, init_std) copies around each center in turn."""
     d = cfg.discovery
     rng = np.random.default_rng([d.seed, 0])
+    centers = np.asarray(centers, np.float64).reshape(-1, objective.dim)[: d.batch]
     noise = rng.normal(0.0, d.init_std, (d.batch, objective.dim))
-    x = np.clip(np.asarray(x0, np.float64) + noise, 0.0, 1.0).astype(np.float32)
-    x[0] = x0
+    x = np.clip(centers[np.arange(d.batch) % len(centers)] + noise, 0.0, 1.0).astype(np.float32)
+    x[: len(centers)] = centers
     state = DiscoveryState(archive.empty(grid(cfg), objective.dim, 2), 0)
     return _insert(state, cfg, x, _score(objective, x, cfg), 0)[0]
 

@@ -184,7 +184,7 @@ def _search(
         for i, stage in enumerate(plan):
             if i >= len(states):
                 j = stage.start_from
-                start = [] if j is None else plan[j].result(states[j], max(k, stage.cfg.ga.starts))
+                start = [] if j is None else plan[j].result(states[j], max(k, stage.starts))
                 states.append(stage.init(objectives[i], start))
                 books.evaluations += stage.init_evaluations
                 books.save(stage.name, plan, states, picks)

@@ -55,15 +55,15 @@ class RunError(Exception):
 
 def write_history(path: Path, rows: list[dict]) -> None:
     """Write history.csv atomically; missing columns are left empty."""
-    _write_csv(path, HISTORY_COLUMNS, rows)
+    write_csv(path, HISTORY_COLUMNS, rows)
 
 
 def write_map(path: Path, rows: list[dict]) -> None:
     """Write map.csv (a discovery stage's archive, `discovery.table`) atomically."""
-    _write_csv(path, tuple(rows[0]) if rows else ("cell",), rows)
+    write_csv(path, tuple(rows[0]) if rows else ("cell",), rows)
 
 
-def _write_csv(path: Path, columns: tuple[str, ...], rows: list[dict]) -> None:
+def write_csv(path: Path, columns: tuple[str, ...], rows: list[dict]) -> None:
     """Write a CSV file atomically: a header of `columns`, then the rows (other keys ignored)."""
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=columns, extrasaction="ignore")

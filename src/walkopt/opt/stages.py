@@ -30,6 +30,7 @@ class Stage(Protocol):
     start_from: int | None  # the plan index whose result it starts around (None: the start point)
     description: str  # progress display
     init_evaluations: int  # evaluations `init` spends
+    starts: int  # how many of the previous stage's best points `init` takes
 
     def init(self, objective: Objective, start: list[Candidate]) -> Any: ...
     def step(self, objective: Objective, state: Any) -> tuple[Any, dict]: ...
@@ -59,6 +60,10 @@ class GAStage:
     @property
     def init_evaluations(self) -> int:
         return self.cfg.ga.population
+
+    @property
+    def starts(self) -> int:
+        return self.cfg.ga.starts
 
     def init(self, objective: Objective, start: list[Candidate]) -> ga.GAState:
         """Evaluate the initial population around the best start point (or objective.x0, when
@@ -136,9 +141,15 @@ class DiscoveryStage:
     def init_evaluations(self) -> int:
         return self.cfg.discovery.batch
 
+    @property
+    def starts(self) -> int:
+        return self.cfg.discovery.starts
+
     def init(self, objective: Objective, start: list[Candidate]) -> discovery.DiscoveryState:
-        x0 = np.asarray(start[0].x if start else objective.x0, np.float32)
-        return discovery.init(objective, self.cfg, x0)
+        """Evaluate the initial population around the previous stage's best `discovery.starts`
+        points (or objective.x0, when `start` is empty)."""
+        centers = [c.x for c in start[: self.starts]] if start else [objective.x0]
+        return discovery.init(objective, self.cfg, np.asarray(centers, np.float32))
 
     def step(
         self, objective: Objective, state: discovery.DiscoveryState
@@ -205,6 +216,10 @@ class RefineStage:
         return f"refine {self.cfg.refine.method}"
 
     init_evaluations: int = 0  # each start point is evaluated in its first `step`
+
+    @property
+    def starts(self) -> int:
+        return self.cfg.refine.top_k
 
     def init(self, objective: Objective, start: list[Candidate]) -> RefineProgress:
         """Take the best `top_k` start points (none if the refinement is off)."""
