@@ -498,3 +498,27 @@ def test_a_malformed_sweep_is_refused_before_any_file_is_written(tmp_path):
     write_sweep(run, passed="maybe")
     with pytest.raises(ReportError, match="column passed, line 3: expected True or False"):
         read_sweep(path)
+
+
+def test_the_knee_moment_is_its_units_and_the_stop():
+    """The example walker's knee moment split by carrier: the parts sum to the joint moment; where
+    the knee is clear of its stops the stop's part vanishes (so the units' arms and signs account
+    for all of it), and on the hyperextension stop (knee below 5 deg) it is a flexor moment. Its
+    stance knee rests on the stop for about a third of the knee's moment (31 %), with its flexion
+    peak early (4 % of the cycle, the human's about 15 %)."""
+    trace = dict(np.load(EXAMPLE / "trace.npz"))
+    parts = gait.knee_moments(trace)
+    assert tuple(parts) == gait.KNEE_PARTS
+    total = -trace["joint_torque"][:, :, 1] / float(trace["mass"])
+    np.testing.assert_allclose(sum(parts.values()), total, atol=1e-9)
+    knee = np.degrees(trace["joint_angle"][:, :, 1])
+    clear, on = (knee > 5.05) & (knee < 149.9), knee < 4.95
+    assert clear.sum() > 1000 and on.sum() > 100
+    assert np.abs(parts["stop"][clear]).max() < 1e-4 * np.abs(total).max()
+    assert parts["stop"][on].max() <= 1e-6 and parts["stop"][on].min() < -0.1
+    mech = gait.knee_mechanics(trace)
+    assert 0.25 < mech["stop_share_stance"] < 0.4
+    assert mech["stance_flexion_peak_pct"] == 4.0
+    fig = figures.plot_knee(trace)
+    labels = [line.get_label() for line in fig.axes[0].lines]
+    assert {"human (CGM2.3)", "model, knee moment", *gait.KNEE_PARTS} <= set(labels)

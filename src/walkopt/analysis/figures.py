@@ -215,6 +215,36 @@ def plot_angles_torques(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) 
     return fig
 
 
+def plot_knee(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> Figure:
+    """Fig. 11: the knee's internal moment split by what carries it (the five knee units and the
+    stop, `gait.knee_moments`), their sum, and CGM2.3's knee moment."""
+    parts = gait.knee_moments(trace)
+    mech = gait.knee_mechanics(trace, leg, skip, n)
+    title = (
+        f"{LEGS[leg]} leg, knee extensor moment by carrier (mean over steady cycles)\nthe stop "
+        f"carries {100 * mech['stop_share_stance']:.0f} % of the stance knee's absolute moment; "
+        f"stance flexion peak {mech['stance_flexion_peak_deg']:.1f} deg at "
+        f"{mech['stance_flexion_peak_pct']:.0f} % (human about 15 %)"
+    )
+    fig, axes = _cycle_figure(1, 1, (9, 4.2), title)
+    ax = axes[0, 0]
+    _mean_sd(ax, *gait.human_joint_curves()["moment_nm_per_kg"]["knee"], {
+        **HUMAN_STYLE, "label": "human (CGM2.3)", "band": "CGM2.3 ± 1 SD"
+    })  # fmt: skip
+    total = gait.joint_curves(trace, leg, skip, n)["moment_nm_per_kg"][0][:, 1]
+    ax.plot(PCT, total, color="black", linewidth=2, label="model, knee moment")
+    for i, (name, signal) in enumerate(parts.items()):
+        mean, _ = gait.cycle_average(
+            {**trace, "part": signal}, gait.leg_signal("part"), leg, skip, n
+        )
+        style = "--" if name == "stop" else "-"
+        ax.plot(PCT, mean, style, color=f"C{i}", linewidth=1, label=name)
+    ax.axvline(toe_off_pct(trace, leg, skip, n), color="black", linestyle=":", linewidth=1)
+    _cycle_axes(ax, "moment (N·m/kg)", "knee extensor moment")
+    fig.legend(loc="outside lower center", ncol=5, fontsize=8, frameon=False)
+    return fig
+
+
 def toe_off_pct(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> float:
     """The model's mean toe off, in % of its steady gait cycles (NaN if no cycle has one)."""
     to = EVENTS.index("TO")

@@ -30,9 +30,10 @@ from typing import Any
 import numpy as np
 
 from walkopt import io
-from walkopt.model.reference import N_POINTS, Curve, cgm_moments, perry_emg, winter_angles
+from walkopt.model.clutch import ARMS
+from walkopt.model.reference import N_POINTS, PCT, Curve, cgm_moments, perry_emg, winter_angles
 from walkopt.model.trace import TraceError
-from walkopt.model.vocab import EVENTS, GRAVITY, JOINTS, LEGS, MUSCLES, UNITS
+from walkopt.model.vocab import CLUTCHES, EVENTS, GRAVITY, JOINTS, LEGS, MUSCLES, UNITS
 
 HS = EVENTS.index("HS")
 
@@ -257,6 +258,40 @@ def human_joint_curves() -> dict[str, dict[str, Curve]]:
     return {"angle_deg": winter_angles(), "moment_nm_per_kg": cgm_moments()}
 
 
+KNEE_UNITS = ("KHA", "KHP", "KEX", "KFL", "AKP")  # the clutch units that span the knee
+KNEE_PARTS = (*KNEE_UNITS, "stop")  # what carries the knee's moment
+STANCE_PEAK_WINDOW = 40  # % of the cycle in which the stance (loading) knee flexion peak is sought
+
+
+def knee_moments(trace: Trace) -> dict[str, np.ndarray]:
+    """The knee's internal moment (N·m/kg, CGM2.3 signs, (T, 2)) by what carries it: each knee
+    unit's, force times its knee arm (`model.clutch.ARMS`: tau = -f arm), and the stop's, the
+    joint moment less the units' (the knee has no muscle: the rest is the stop's torque)."""
+    force, mass = np.asarray(trace["unit_force"], float), float(trace["mass"])
+    out = {u: force[:, :, UNITS.index(u)] * ARMS[CLUTCHES.index(u), 1] / mass for u in KNEE_UNITS}
+    total = -np.asarray(trace["joint_torque"], float)[:, :, JOINTS.index("knee")] / mass
+    out["stop"] = total - sum(out.values())
+    return out
+
+
+def knee_mechanics(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> dict[str, float]:
+    """Who carries the stance knee: the stop's share of the knee's absolute moment impulse over
+    the stance samples (vertical ground force > 0) of the steady cycles, |stop| / (|stop| +
+    sum |unit|), and the stance knee flexion peak (deg) and when (% of the cycle, within the first
+    `STANCE_PEAK_WINDOW` %)."""
+    parts = knee_moments(trace)
+    span = np.concatenate([np.arange(c.start, c.stop) for c in steady_cycles(trace, leg, skip, n)])
+    stance = span[np.asarray(trace["grf"])[span, leg, 1] > 0.0]
+    impulse = {k: float(np.abs(v[stance, leg]).sum()) for k, v in parts.items()}
+    total = sum(impulse.values())
+    knee = joint_curves(trace, leg, skip, n)["angle_deg"][0][: STANCE_PEAK_WINDOW + 1, 1]
+    return {
+        "stop_share_stance": impulse["stop"] / total if total > 0.0 else math.nan,
+        "stance_flexion_peak_deg": float(knee.max()),
+        "stance_flexion_peak_pct": float(PCT[np.argmax(knee)]),
+    }
+
+
 def active_periods(unit_mean_force: np.ndarray, threshold_frac: float = 0.1) -> np.ndarray:
     """Where a unit's mean force exceeds `threshold_frac` of its peak (all False if never loaded)."""
     f = np.asarray(unit_mean_force, dtype=float)
@@ -308,6 +343,7 @@ def summarize(
         **joints,
         "units": units,
     }
+    out["knee"] = knee_mechanics(trace, leg, skip, n)
     if "ce_power" in trace:
         out["muscle_cost_of_transport"] = muscle_cost_of_transport(trace, skip, n)
     return io.jsonable(out)

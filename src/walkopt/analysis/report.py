@@ -35,6 +35,7 @@ from walkopt.analysis.figures import (
     plot_energy,
     plot_fsm,
     plot_grf,
+    plot_knee,
     plot_map,
     plot_sweep,
     plot_units,
@@ -53,6 +54,7 @@ FIGURES: dict[str, Callable[[gait.Trace], Figure]] = {
     "fig6_energy.png": plot_energy,
     "fig7_grf.png": plot_grf,
     "fig8_activation_power.png": plot_activation_power,
+    "fig11_knee.png": plot_knee,
 }
 ANIMATION, AGREEMENT, MARKDOWN = "gait.gif", "agreement.json", "report.md"
 MAP_CSV, MAP_FIGURE = "map.csv", "fig9_map.png"  # a discovery stage's map of gaits, its figure
@@ -112,6 +114,20 @@ def _table1(metrics: Mapping[str, Any], caption: str) -> list[str]:
     return ["## Table I", "", gait.table1(metrics), "", caption]
 
 
+def _knee_lines(knee: Mapping[str, float]) -> list[str]:
+    """The stance knee's lines of report.md: who carries it, its flexion peak (fig11_knee.png)."""
+    num = gait.fmt
+    return [
+        "",
+        (
+            f"Stance knee (fig11_knee.png): the stop carries {num(knee['stop_share_stance'])} of "
+            "the knee's absolute moment impulse over stance (the rest: the five knee units); "
+            f"flexion peak {num(knee['stance_flexion_peak_deg'])} deg at "
+            f"{knee['stance_flexion_peak_pct']:.0f} % of the cycle (human: about 15 %)."
+        ),
+    ]
+
+
 def markdown(result: Mapping[str, Any]) -> str:
     """Table I and the agreement tables of a `analysis.summarize` result, as markdown."""
     g, num = result["gait"], gait.fmt
@@ -138,6 +154,7 @@ def markdown(result: Mapping[str, Any]) -> str:
         lines.append(
             f"| {j} | {num(a['r'])} | {num(a['rmse'])} | {num(m['r'])} | {num(m['rmse'])} |"
         )
+    lines += _knee_lines(result["knee"])
     lines += [
         "",
         "## Unit activity vs EMG on-periods (Perry 1992)",
