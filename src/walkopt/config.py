@@ -198,6 +198,10 @@ class Discovery(_Section):
     iso_std: float = Field(0.02, ge=0.0, le=1.0)
     line_std: float = Field(0.2, ge=0.0, le=10.0)
     """Iso+LineDD mutation: x_i + N(0, iso_std) + N(0, line_std) (x_j - x_i)."""
+    walker_share: float = Field(0.0, ge=0.0, le=1.0)
+    """The share of each generation's parents drawn among the walkers' cells (the rest among all
+    cells): where walkers are few, as in a map at 10 gait cycles from one at 3, the map grows
+    from them."""
     starts: int = Field(1, ge=1, le=1_000_000)
     """A stage after the first starts around the previous stage's best `starts` points (another
     map's cheapest cells): they are its initial population's first members, re-scored."""

@@ -131,12 +131,24 @@ def insert(
 
 
 def ask(
-    rng: np.random.Generator, archive: Archive, n: int, iso_std: float, line_std: float
+    rng: np.random.Generator,
+    archive: Archive,
+    n: int,
+    iso_std: float,
+    line_std: float,
+    walker_share: float = 0.0,
 ) -> np.ndarray:
-    """n Iso+LineDD mutations of uniformly chosen members, clipped to the box [n, dim]."""
+    """n Iso+LineDD mutations of archive members, clipped to the box [n, dim]: the first
+    round(walker_share n) parent pairs drawn uniformly among the walkers' cells (if any walk), the
+    others among all cells."""
     filled = archive.filled
     i = filled[rng.integers(filled.size, size=n)]
     j = filled[rng.integers(filled.size, size=n)]
+    walkers = filled[archive.walked[filled]]
+    m = round(walker_share * n) if walkers.size else 0
+    if m:  # no draws without walkers or a share: the stream of a map without them is unchanged
+        i[:m] = walkers[rng.integers(walkers.size, size=m)]
+        j[:m] = walkers[rng.integers(walkers.size, size=m)]
     xi, xj = archive.x[i].astype(np.float64), archive.x[j].astype(np.float64)
     iso = rng.normal(0.0, iso_std, xi.shape)
     line = rng.normal(0.0, line_std, (n, 1))

@@ -85,7 +85,7 @@ def generation(
     d = cfg.discovery
     gen = state.generation + 1
     rng = np.random.default_rng([d.seed, gen])
-    x = archive.ask(rng, state.archive, d.batch, d.iso_std, d.line_std)
+    x = archive.ask(rng, state.archive, d.batch, d.iso_std, d.line_std, d.walker_share)
     scored = _score(objective, x, cfg)
     state, changed = _insert(state, cfg, x, scored, gen)
     cost, _, walked, _ = scored
