@@ -69,6 +69,32 @@ def test_ask_mutates_members_along_iso_and_line_directions():
     assert np.abs(cross[inside]).max() < 1e-5 and line.min() >= 0.0 and line.max() <= 1.0
 
 
+def test_ask_draws_a_share_of_parents_among_the_walkers():
+    """Three cells, one a walker: with walker_share 0.5 the first half of the batch are copies
+    of the walker (no noise, so i = j gives the walker itself), the rest come from any cell; a
+    map without walkers, or a share of 0, draws as before."""
+    a = archive.empty(GRID, dim=2, descriptors=2)
+    pts = np.array([[0.2, 0.2], [0.6, 0.8], [0.9, 0.1]], np.float32)
+    desc = np.array([[0.1, 0.1], [0.9, 1.9], [0.9, 0.1]])
+    walked = np.array([False, True, False])
+    a, _ = archive.insert(a, GRID, pts, np.ones(3), desc, walked, np.ones(3))
+    x = archive.ask(np.random.default_rng(1), a, 400, 0.0, 0.0, walker_share=0.5)
+    assert (x[:200] == pts[1]).all()
+    rest = {tuple(p) for p in x[200:].tolist()}
+    assert rest == {tuple(p) for p in pts.tolist()}
+    plain = archive.ask(np.random.default_rng(1), a, 400, 0.0, 0.2)
+    shared = archive.ask(np.random.default_rng(1), a, 400, 0.0, 0.2, walker_share=0.0)
+    assert np.array_equal(plain, shared)
+    fallers = np.zeros(3, bool)
+    none = archive.insert(
+        archive.empty(GRID, 2, 2), GRID, pts, np.ones(3), desc, fallers, np.ones(3)
+    )[0]
+    np.testing.assert_array_equal(
+        archive.ask(np.random.default_rng(2), none, 50, 0.01, 0.2, walker_share=1.0),
+        archive.ask(np.random.default_rng(2), none, 50, 0.01, 0.2),
+    )
+
+
 def sphere_config(out: Path, generations: int = 8) -> dict:
     return {
         "problem": "sphere",
@@ -184,6 +210,7 @@ def test_a_run_with_two_maps_hands_the_first_maps_cells_to_the_second(tmp_path):
     ("change", "message"),
     [
         ({"starts": 0}, "discovery.starts: must be >= 1"),
+        ({"walker_share": 1.5}, "discovery.walker_share: must be <= 1"),
         ({"descriptors": ["speed_m_s", "speed_m_s"]}, "discovery.descriptors: must differ"),
         ({"descriptors": ["speed", "step_length_m"]}, "discovery.descriptors.0: must be"),
         ({"bins": [0, 4]}, "discovery.bins: each must be in 1..1000, got 0"),
