@@ -23,7 +23,7 @@ import jax
 from walkopt import io
 from walkopt.config import ES_ALGORITHMS, GA, GA_ALGORITHMS, Config, load_config
 from walkopt.opt import ga
-from walkopt.opt.problems import make_objective
+from walkopt.problems import make_objective
 
 
 def run_once(objective, cfg: GA) -> tuple[float, float]:

@@ -1,7 +1,7 @@
 """Does a walker's gait exist at more than one time step? Each walker at dt and dt / 2.
 
 For each parameter file this rolls out the nominal start with the config's time step and with half
-of it (`walkopt.opt.convergence`, the check of the final pick), and reports: whether each walks its
+of it (`walkopt.walking.half_step`, the check of the final pick), and reports: whether each walks its
 gait cycles, Table I values over the steady cycles (speed, stride time, step length) and the
 mechanical cost of transport, their relative change and whether it converged (every change within
 `pick.half_timestep_tolerance`), the energy ledger's residual at both steps, and the stance knee's
@@ -31,22 +31,23 @@ def main() -> int:
     ap.add_argument("--json", type=Path, help="also write the results here")
     args = ap.parse_args()
     cfg, sets = read_inputs(args, "convergence")
-    from walkopt.opt import convergence, walking
+    from walkopt.walking import half_step
+    from walkopt.walking import objective as walking
 
     dt = cfg.simulation.timestep_s
     objectives = (
         walking.walking_objective(cfg),
-        walking.walking_objective(convergence.half_timestep(cfg)),
+        walking.walking_objective(cfg.half_timestep()),
     )
     tolerance = cfg.pick.half_timestep_tolerance
     results = {}
     for path, p in zip(args.files, sets, strict=True):
         x = np.asarray(params.to_normalized(p), np.float32)
-        a, b = (convergence.table(obj, x) for obj in objectives)
+        a, b = (half_step.table(obj, x) for obj in objectives)
         results[str(path)] = {
             "dt": {"s": dt, **a},
             "dt/2": {"s": dt / 2, **b},
-            **convergence.compare(a, b, tolerance),
+            **half_step.compare(a, b, tolerance),
         }
         print(json.dumps({str(path): results[str(path)]}, indent=1))
     results["winter_stance_knee"] = {"peak_loading_deg": "15-20", "min_midstance_deg": "3-8"}

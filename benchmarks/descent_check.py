@@ -28,7 +28,8 @@ from walkopt import io
 from walkopt.config import load_config
 from walkopt.model import cost, params, sim
 from walkopt.model.params import Params
-from walkopt.opt import walking
+from walkopt.walking import objective as walking
+from walkopt.walking import settings
 
 H = 0.01  # central-difference step of the reference direction (normalized box)
 
@@ -44,7 +45,7 @@ def main() -> None:
     args = ap.parse_args()
     cfg = load_config(args.config).last_stage()
     objective = walking.walking_objective(cfg)
-    bands = walking.bands(cfg)
+    bands = settings.bands(cfg)
     x0 = np.asarray(params.to_normalized(params.load_json(args.params)), np.float32)
 
     def true_cost(points: np.ndarray) -> np.ndarray:
@@ -54,7 +55,7 @@ def main() -> None:
     both = true_cost(np.concatenate([x0 + eye, x0 - eye]))
     fd = (both[: x0.size] - both[x0.size :]) / (2 * H)
     directions = {"central difference": fd}
-    base = walking.sim_config(cfg)
+    base = settings.sim_config(cfg)
     for cycles in args.cycles:
         for timing in (False, True):
             s = sim.build(

@@ -37,7 +37,7 @@ from walkopt import io
 from walkopt.config import load_config
 from walkopt.model import params
 from walkopt.opt import ga, refine
-from walkopt.opt.problems import make_objective
+from walkopt.problems import make_objective
 
 
 def main() -> None:

@@ -37,9 +37,9 @@ def main() -> int:
 
     # imports jax: after the input is known to be good
     from walkopt.model import contact
-    from walkopt.opt import walking as problem
+    from walkopt.walking import batch
 
-    runner = problem.batch_runner(cfg)
+    runner = batch.batch_runner(cfg)
     if args.stop_stiffness is not None:  # the same job with other soft joint stops
         s = dataclasses.replace(runner.s, lim=contact.JointLimits(k=args.stop_stiffness))
         runner = dataclasses.replace(runner, s=s)

@@ -35,7 +35,7 @@ The measurements, by module (all in benchmarks/):
   (`jax.profiler`, operations attributed by their named scopes); the operations executed per
   step and the instructions in the step's optimized HLO.
 - Early termination (rollouts_search): one GA generation of random walkers around the literature
-  set (many fall early) with `opt.walking.BatchRunner.run` compacting the survivors every chunk vs
+  set (many fall early) with `walking.batch.BatchRunner.run` compacting the survivors every chunk vs
   advancing the full batch.
 - Tail (rollouts_search): one generation of each stage of the default job (`--tail-config`), chunk
   by chunk; the share of its wall time spent while fewer than 10 % of its rollouts are still going.

@@ -31,7 +31,7 @@ def bench_stages(s: Any, p: Any, population: int, n_steps: int, repeats: int) ->
 
     from walkopt.model import params, sim, start
     from walkopt.opt.sharding import population_sharding
-    from walkopt.opt.walking import max_batch
+    from walkopt.walking.batch import max_batch
 
     size = max_batch(population)
     batch = jnp.asarray(np.tile(np.asarray(p, np.float32), (size, 1)))

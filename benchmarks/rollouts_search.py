@@ -24,7 +24,7 @@ def bench_early(s: Any, center: Any, population: int, repeats: int) -> dict[str,
 
     from walkopt.config import Config
     from walkopt.model import params
-    from walkopt.opt.walking import BatchRunner
+    from walkopt.walking.batch import BatchRunner
 
     rng = np.random.default_rng(SEED)
 
@@ -70,28 +70,28 @@ def bench_tail(config: str) -> list[dict[str, Any]]:
 
     from walkopt.config import load_config
     from walkopt.model import params
-    from walkopt.opt import walking
+    from walkopt.walking import batch, settings
 
     stages = load_config(config).stage_configs()
-    x0 = np.asarray(params.to_normalized(walking.start_point(stages[0][1])))
+    x0 = np.asarray(params.to_normalized(settings.start_point(stages[0][1])))
     rng = np.random.default_rng(SEED)
     out = []
     for name, cfg in stages:
-        runner = walking.batch_runner(cfg)
+        runner = batch.batch_runner(cfg)
         factors = np.asarray(cfg.simulation.start_speed_factors, np.float32)
 
         def population(cfg: Any = cfg) -> np.ndarray:
             z = rng.standard_normal((cfg.ga.population, params.DIM))
             return np.asarray(params.to_physical(np.clip(x0 + cfg.ga.init_std * z, 0, 1)), "f4")
 
-        walking.worst_case(runner, population(), factors)
+        batch.worst_case(runner, population(), factors)
         marks: list[tuple[float, int, int]] = []
 
         def mark(live: int, size: int, marks: list = marks) -> None:
             marks.append((time.perf_counter(), live, size))
 
         start = time.perf_counter()
-        m = walking.worst_case(runner, population(), factors, mark)
+        m = batch.worst_case(runner, population(), factors, mark)
         end = time.perf_counter()
         ends = [t for t, _, _ in marks[1:]] + [end]
         tail = sum(e - t for (t, live, size), e in zip(marks, ends) if live < TAIL_LIVE * size)

@@ -48,7 +48,7 @@ def bench_population(s: Any, p: Any, population: int, repeats: int) -> dict[str,
 
     Run as the search runs it (consecutive batches of `max_batch` on CPU) and, if that takes more
     than one batch, also in one call (`one_call_*`)."""
-    from walkopt.opt.walking import max_batch
+    from walkopt.walking.batch import max_batch
 
     size = max_batch(population)
     batches = -(-population // size)

@@ -45,7 +45,7 @@ def main() -> int:
     cfg = cfg.model_copy(
         update={"simulation": cfg.simulation.model_copy(update={"start_speed_factors": (1.0,)})}
     )
-    from walkopt.opt import walking
+    from walkopt.walking import objective as walking
 
     x = np.stack([np.asarray(params.to_normalized(p), np.float32) for p in sets])
     rows: dict[float, dict] = {}

@@ -180,9 +180,9 @@ def test_a_population_above_the_batch_limit_is_also_timed_in_one_call(monkeypatc
     import jax
 
     from walkopt.model import params, sim
-    from walkopt.opt import walking
+    from walkopt.walking import batch
 
-    monkeypatch.setattr(walking, "CPU_BATCH_PER_DEVICE", 1)
+    monkeypatch.setattr(batch, "CPU_BATCH_PER_DEVICE", 1)
     s = sim.build(sim.SimConfig(time_limit=0.01))
     row = bench.bench_population(s, params.defaults(), 2 * jax.device_count(), 1)
     assert row["batches"] == 2

@@ -14,7 +14,7 @@ import pytest
 from walkopt import search
 from walkopt.config import ConfigError, parse_config
 from walkopt.opt import archive, discovery, driver, synthetic
-from walkopt.opt.problems import make_objective
+from walkopt.problems import make_objective
 
 GRID = archive.Grid((0.0, 0.0), (1.0, 2.0), (2, 4))
 

@@ -14,7 +14,7 @@ from sequences import visits
 
 from walkopt import config
 from walkopt.model import control, params, sim
-from walkopt.opt import walking as problem
+from walkopt.walking import settings
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 ORDER = ["TO", "K48", "MAXEXT", "HS", "FF", "MAXFLEX"]
@@ -28,7 +28,7 @@ def test_event_sequence_per_cycle_follows_the_paper(run: str):
     if run == "defaults":
         cfg, walker = sim.SimConfig(), params.defaults()
     else:
-        cfg = problem.sim_config(config.load_config(EXAMPLES / run / "config.yaml"))
+        cfg = settings.sim_config(config.load_config(EXAMPLES / run / "config.yaml"))
         walker = params.load_json(EXAMPLES / run / "best_params.json")
     s = sim.build(dataclasses.replace(cfg, time_limit=8.0))
     p = jnp.asarray(walker, jnp.float32)

@@ -17,16 +17,20 @@ LEVELS = {
     "io": 0,
     "manifest": 0,
     "yaml12": 0,
+    "mesh": 0,
+    "objective": 0,
     "model": 0,
     "config": 1,
     "analysis": 2,
-    "opt": 3,
-    "cli": 4,
-    "search": 4,
-    "evaluate": 4,
-    "report": 4,
-    "body": 4,
-    "sweep": 4,
+    "walking": 3,
+    "opt": 4,
+    "cli": 5,
+    "problems": 5,
+    "search": 5,
+    "evaluate": 5,
+    "report": 5,
+    "body": 5,
+    "sweep": 5,
 }
 
 
@@ -77,6 +81,13 @@ def test_model_imports_nothing_but_the_model_and_io():
     for module, deps in _graph().items():
         if _home(module) == "model":
             assert {_home(d) for d in deps} <= {"model", "io"}, (module, deps)
+
+
+def test_the_optimizers_see_no_problem_but_the_objective_passed_to_them():
+    """opt/ imports neither the model, nor analysis, nor the walking problem."""
+    for module, deps in _graph().items():
+        if _home(module) == "opt":
+            assert not {_home(d) for d in deps} & {"model", "analysis", "walking"}, (module, deps)
 
 
 def test_no_import_cycle():

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from walkopt import evaluate
 from walkopt.model import params
-from walkopt.opt import walking
+from walkopt.walking import objective as walking
 
 ROOT = Path(__file__).resolve().parents[1]
 PROG = "walkopt.evaluate"

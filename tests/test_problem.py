@@ -8,7 +8,7 @@ import pytest
 from walkopt import config
 from walkopt.model import cost, ledger, params, sim
 from walkopt.model.state import Metrics
-from walkopt.opt import walking as problem
+from walkopt.walking import batch, objective
 
 
 def _spread(n: int, seed: int = 0) -> np.ndarray:
@@ -19,8 +19,8 @@ def _spread(n: int, seed: int = 0) -> np.ndarray:
 
 def test_compaction_gives_the_same_metrics_as_the_full_batch(monkeypatch):
     s = sim.build(sim.SimConfig(time_limit=1.0))
-    runner = problem.BatchRunner(s, chunk_steps=500, min_bucket=2)
-    scattered = problem._scatter._cache_size()  # shared by all runners of this process
+    runner = batch.BatchRunner(s, chunk_steps=500, min_bucket=2)
+    scattered = batch._scatter._cache_size()  # shared by all runners of this process
     p = _spread(6)
     _, compact = runner.run(p, compact=True)
     _, full = runner.run(p, compact=False)
@@ -34,11 +34,11 @@ def test_compaction_gives_the_same_metrics_as_the_full_batch(monkeypatch):
     live_counts = {int((~m["fell"]).sum()) for m in (compact, other)} | {6}
     buckets = {runner.bucket(n, 6) for n in range(1, 7)}
     assert len(live_counts) > 1
-    assert problem._scatter._cache_size() - scattered <= len(buckets)
+    assert batch._scatter._cache_size() - scattered <= len(buckets)
     # a population above the per-device batch limit runs as consecutive batches of the limit
     limit = jax.device_count()
     parts = [runner.run(p[i : i + limit])[1] for i in range(0, len(p), limit)]
-    monkeypatch.setattr(problem, "CPU_BATCH_PER_DEVICE", 1)
+    monkeypatch.setattr(batch, "CPU_BATCH_PER_DEVICE", 1)
     _, split = runner.run(p)
     for key in ("cost", "distance_m", "steps"):
         np.testing.assert_array_equal(split[key], np.concatenate([m[key] for m in parts]), key)
@@ -109,8 +109,8 @@ def test_step_length_band_adds_its_weight_per_m_outside_the_band():
 
 def test_config_speed_band_reaches_the_rollout_cost():
     doc = {"simulation": {"gait_cycles": 2, "time_limit_s": 4.0}}
-    free = problem.walking_objective(config.parse_config(doc))
-    banded = problem.walking_objective(
+    free = objective.walking_objective(config.parse_config(doc))
+    banded = objective.walking_objective(
         config.parse_config({**doc, "cost": {"speed_range_m_s": [2.0, 3.0], "speed_weight": 1.0}})
     )
     x = params.to_normalized(params.defaults())[None]
@@ -125,7 +125,7 @@ def test_config_speed_band_reaches_the_rollout_cost():
     g = banded.smooth_cost(jax.numpy.asarray(x[0]))
     assert float(g) == pytest.approx(b["cost"], abs=0.01)
     # a step-length band from the config: D / N outside [0.1, 0.2] m costs its weight per m
-    stepped = problem.walking_objective(
+    stepped = objective.walking_objective(
         config.parse_config(
             {**doc, "cost": {"step_length_range_m": [0.1, 0.2], "step_length_weight": 2.0}}
         )
@@ -137,7 +137,7 @@ def test_config_speed_band_reaches_the_rollout_cost():
 
 def test_a_real_fall_gets_the_fall_cost():
     cfg = config.parse_config({"simulation": {"gait_cycles": 10, "time_limit_s": 3.0}})
-    obj = problem.walking_objective(cfg)
+    obj = objective.walking_objective(cfg)
     weak = params.defaults()
     weak[params.INDEX["f_max_ap"]] = params.PARAMETERS[params.INDEX["f_max_ap"]].lower
     m = {k: np.asarray(v) for k, v in obj.evaluate(params.to_normalized(weak)[None]).items()}
@@ -147,7 +147,7 @@ def test_a_real_fall_gets_the_fall_cost():
 
 def test_ga_start_picks_the_center_of_the_initial_population():
     for start, physical in (("literature", params.literature()), ("default", params.defaults())):
-        obj = problem.walking_objective(config.parse_config({"ga": {"start": start}}))
+        obj = objective.walking_objective(config.parse_config({"ga": {"start": start}}))
         np.testing.assert_allclose(params.to_physical(obj.x0), physical, rtol=1e-5)
     assert not np.allclose(params.literature(), params.defaults())
 
@@ -157,14 +157,14 @@ def test_ga_start_from_a_parameter_file(tmp_path):
     start[params.INDEX["kp_h"]] *= 1.1
     params.save_json(tmp_path / "best_params.json", start)
     cfg = config.parse_config({"ga": {"start": str(tmp_path / "best_params.json")}})
-    obj = problem.walking_objective(cfg)
+    obj = objective.walking_objective(cfg)
     np.testing.assert_allclose(params.to_physical(obj.x0), start, rtol=1e-5)
 
 
 def test_worse_takes_each_candidates_higher_cost_run():
     a = {"cost": np.array([1.0, 5.0, 2.0]), "steps": np.array([1, 2, 3]), "e": np.zeros((3, 2))}
     b = {"cost": np.array([3.0, 4.0, 2.0]), "steps": np.array([7, 8, 9]), "e": np.ones((3, 2))}
-    w = problem.worse(a, b)
+    w = batch.worse(a, b)
     np.testing.assert_array_equal(w["cost"], [3.0, 5.0, 2.0])
     np.testing.assert_array_equal(w["steps"], [7, 2, 3])  # ties keep a
     np.testing.assert_array_equal(w["e"], [[1, 1], [0, 0], [0, 0]])
@@ -172,7 +172,7 @@ def test_worse_takes_each_candidates_higher_cost_run():
 
 def test_keep_latest_runs_once_per_new_array_and_keeps_only_the_latest():
     calls = []
-    kept = problem.keep_latest(lambda a: calls.append(a.copy()) or float(a.sum()))
+    kept = objective.keep_latest(lambda a: calls.append(a.copy()) or float(a.sum()))
     a, b = np.ones(3, np.float32), np.arange(3, dtype=np.float32)
     assert [kept(a), kept(a.copy()), kept(b), kept(a)] == [3.0, 3.0, 3.0, 3.0]
     assert len(calls) == 3  # a, b, then a again: only the latest result is kept
@@ -185,8 +185,8 @@ def test_runners_of_equal_simulation_settings_share_their_compiled_programs():
     """Stages that differ in their cost only (a speed band) run one simulator's programs: a batch
     shape traced and compiled for one stage is not traced again for the next."""
     doc = {"simulation": {"gait_cycles": 1, "time_limit_s": 2.0}}
-    plain = problem.batch_runner(config.parse_config(doc))
-    banded = problem.batch_runner(
+    plain = batch.batch_runner(config.parse_config(doc))
+    banded = batch.batch_runner(
         config.parse_config({**doc, "cost": {"speed_range_m_s": [2.0, 3.0], "speed_weight": 1.0}})
     )
     assert banded.s is plain.s and banded._advance is plain._advance
@@ -200,7 +200,7 @@ def test_runners_of_equal_simulation_settings_share_their_compiled_programs():
     assert a["walked"][0] and b["cost"][0] > a["cost"][0] and not a["walked"].all()
     np.testing.assert_array_equal(b["cost"][~a["walked"]], a["cost"][~a["walked"]])
     # another time step is another simulator, with programs of its own
-    halved = problem.batch_runner(config.parse_config({"simulation": {"timestep_s": 0.00025}}))
+    halved = batch.batch_runner(config.parse_config({"simulation": {"timestep_s": 0.00025}}))
     assert halved.s is not plain.s and halved._advance is not plain._advance
 
 
@@ -211,11 +211,11 @@ def test_the_pick_scores_checks_and_describes_a_walker_from_one_run(monkeypatch)
         {"simulation": {"gait_cycles": 1, "time_limit_s": 1.5, "start_speed_factors": [0.95, 1]}}
     )
     runs = []
-    run = problem.BatchRunner.run
+    run = batch.BatchRunner.run
     monkeypatch.setattr(
-        problem.BatchRunner, "run", lambda self, *a, **k: runs.append(1) or run(self, *a, **k)
+        batch.BatchRunner, "run", lambda self, *a, **k: runs.append(1) or run(self, *a, **k)
     )
-    obj = problem.walking_objective(cfg)
+    obj = objective.walking_objective(cfg)
     x = np.asarray(obj.x0, np.float32)
     scored = {k: np.asarray(v)[0] for k, v in obj.evaluate(x[None]).items()}
     described = obj.describe(x)
@@ -237,12 +237,14 @@ def test_half_timestep_cost_is_the_worse_of_both_time_steps():
         "simulation": {"gait_cycles": 1, "time_limit_s": 1.0, "start_speed_factors": [0.95, 1.0]}
     }
     x = np.clip(params.to_normalized(params.defaults()) + _offsets(), 0, 1).astype(np.float32)
-    both = problem.walking_objective(config.parse_config({**doc, "cost": {"half_timestep": True}}))
-    at_dt = problem.walking_objective(config.parse_config(doc))
+    both = objective.walking_objective(
+        config.parse_config({**doc, "cost": {"half_timestep": True}})
+    )
+    at_dt = objective.walking_objective(config.parse_config(doc))
     half = {
         "simulation": {**doc["simulation"], "timestep_s": 0.00025, "start_speed_factors": [1.0]}
     }
-    at_half = problem.walking_objective(config.parse_config(half))
+    at_half = objective.walking_objective(config.parse_config(half))
     m, a, h = ({k: np.asarray(v) for k, v in o.evaluate(x).items()} for o in (both, at_dt, at_half))
     assert not np.array_equal(a["cost"], h["cost"])
     np.testing.assert_array_equal(m["cost"], np.maximum(a["cost"], h["cost"]))

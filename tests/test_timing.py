@@ -12,7 +12,7 @@ from test_control import BW, DT, _late_swing, _synthetic_cycles
 from walkopt import config
 from walkopt.model import control, params, sim, tangent, timing
 from walkopt.model.params import Params
-from walkopt.opt import walking
+from walkopt.walking import objective as walking
 
 WALKER = Path(__file__).parents[1] / "examples" / "example_run" / "best_params.json"
 

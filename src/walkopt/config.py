@@ -225,7 +225,7 @@ class Pick(_Section):
 
     candidates: int = Field(8, ge=1, le=1000)
     half_timestep: bool = True
-    """Re-run each walker at dt / 2 (`walkopt.opt.convergence`); a walker whose gait changes by
+    """Re-run each walker at dt / 2 (`walkopt.walking.half_step`); a walker whose gait changes by
     more than `half_timestep_tolerance` is passed over while another candidate may still pass."""
     half_timestep_tolerance: float = Field(0.02, gt=0.0, le=1.0)
     restarts: int = Field(0, ge=0, le=4)
@@ -375,6 +375,13 @@ class Config(_Section):
             ga = {**first.ga, "start": start}
             update["stages"] = (first.model_copy(update={"ga": ga}), *self.stages[1:])
         return self.model_copy(update=update)
+
+    def half_timestep(self, halvings: int = 1) -> Config:
+        """This config with its time step halved (`halvings` times)."""
+        dt = self.simulation.timestep_s / 2**halvings
+        return self.model_copy(
+            update={"simulation": self.simulation.model_copy(update={"timestep_s": dt})}
+        )
 
     def fingerprint(self) -> str:
         """Hash of everything that determines the results: all but `output`, and the content of

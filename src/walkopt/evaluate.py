@@ -152,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     if problem:
         return cli.fail(PROG, f"cannot write trace {args.trace}: {problem}")
 
-    from walkopt.opt import walking
+    from walkopt.walking import objective as walking
 
     # the point evaluated is `physical`: the config's ga.start is not read
     obj = walking.walking_objective(cfg.last_stage().with_start("default"))

@@ -149,7 +149,7 @@ def _run(cfg: Config, args: argparse.Namespace, stop: _Stop) -> int:
     import jax
 
     from walkopt.opt import driver
-    from walkopt.opt.problems import make_objective
+    from walkopt.problems import make_objective
 
     out = driver.search(
         cfg, make_objective, args.resume is not None, args.quiet, lambda: stop.signum is not None

@@ -2,7 +2,7 @@
 
 The speed sweep of a discovery run: for each speed column of its map (`map.csv`, the last
 discovery stage's archive) between --low and --high, the column's walker cells cheapest first, up
-to --tries of them, each checked as the final pick checks (`opt/convergence.py`): 10 gait cycles
+to --tries of them, each checked as the final pick checks (`walking/half_step.py`): 10 gait cycles
 from the nominal start at the run's reported time step (its last stage's) and the same gait within
 `pick.half_timestep_tolerance` at half of it. The first that passes is the column's verified
 walker. Writes RUN_DIR/sweep.csv after every column; run again, it keeps the columns done (an
@@ -122,7 +122,8 @@ def main(argv: list[str] | None = None) -> int:
         }
     except (cli.UsageError, ValueError) as e:
         return cli.fail(PROG, str(e))
-    from walkopt.opt import runs, walking
+    from walkopt.opt import runs
+    from walkopt.walking import objective as walking
 
     last = cfg.last_stage().with_start("default")
     nominal = last.model_copy(

@@ -43,7 +43,7 @@ class Simulator:
     """A built model: static config, MuJoCo models and derived constants.
 
     Compared and hashed by identity (its arrays are not hashable), so that compiled programs can be
-    kept per simulator (`opt.walking.programs`).
+    kept per simulator (`walking.batch.programs`).
     """
 
     cfg: SimConfig

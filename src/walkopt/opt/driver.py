@@ -28,7 +28,6 @@ import numpy as np
 
 from walkopt import io as files
 from walkopt.config import Config
-from walkopt.model import params
 from walkopt.opt import checkpoint, discovery, display, pick, runs
 from walkopt.opt.objective import Objective
 from walkopt.opt.runs import RunError
@@ -284,17 +283,15 @@ def _chosen(picks: list[pick.Pick]) -> pick.Pick:
     )
 
 
-def _map_rows(stage: DiscoveryStage, state: Any, dim: int) -> list[dict]:
-    """A discovery stage's archive as map.csv rows; the walking model's points as its named
-    physical parameters."""
+def _map_rows(stage: DiscoveryStage, state: Any, objective: Objective) -> list[dict]:
+    """A discovery stage's archive as map.csv rows; points as the objective's named parameters, if
+    it names them (the walking model: its physical parameters)."""
     rows = discovery.table(state, stage.cfg)
-    if dim != params.DIM:
+    if objective.parameters is None:
         return rows
     for row in rows:
-        x = np.asarray([row.pop(f"x{i}") for i in range(dim)], np.float32)
-        row.update(
-            zip(params.NAMES, np.asarray(params.to_physical(x), float).tolist(), strict=True)
-        )
+        x = np.asarray([row.pop(f"x{i}") for i in range(objective.dim)], np.float32)
+        row.update(objective.parameters(x))
     return rows
 
 
@@ -336,15 +333,16 @@ def _finish(
     run_dir = books.path
     mapped = [(s, x) for s, x in ran if isinstance(s, DiscoveryStage)]
     if mapped:
-        runs.write_map(run_dir / "map.csv", _map_rows(*mapped[-1], objective.dim))
+        runs.write_map(run_dir / "map.csv", _map_rows(*mapped[-1], objective))
 
     def take(c: pick.Candidate, **extra: Any) -> None:
-        """Make c the run's result: its summary fields and, for the walking model, best_params.json."""
+        """Make c the run's result: its summary fields and, if the objective saves its points (the
+        walking model), best_params.json."""
         summary.update(
             best_cost=c.search_cost, best_from=c.label, best_x=[float(v) for v in c.x], **extra
         )
-        if objective.dim == params.DIM:
-            params.save_json(run_dir / "best_params.json", np.asarray(params.to_physical(c.x)))
+        if objective.save is not None:
+            objective.save(run_dir / "best_params.json", c.x)
 
     if not picks:
         latest = _results(plan, states, cfg.pick.candidates, ga_ran[-1].attempt)

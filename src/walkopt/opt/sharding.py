@@ -1,4 +1,5 @@
-"""Population sharding over every device of every process, and joining a multi-process run."""
+"""Population sharding over every device of every process (on the mesh of `walkopt.mesh`), and
+joining a multi-process run."""
 
 from __future__ import annotations
 
@@ -9,23 +10,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.experimental import multihost_utils
-from jax.sharding import Mesh, NamedSharding, PartitionSpec
+from jax.sharding import NamedSharding, PartitionSpec
 
+from walkopt.mesh import mesh, population_sharding
 from walkopt.opt.objective import Objective
-
-POPULATION_AXIS = "population"
-
-
-def _mesh() -> Mesh:
-    return Mesh(np.array(jax.devices()), (POPULATION_AXIS,))
-
-
-def population_sharding(size: int) -> NamedSharding | None:
-    """Split a population of `size` over every device along its first axis; None if not useful."""
-    n = len(jax.devices())
-    if n == 1 or size % n:
-        return None
-    return NamedSharding(_mesh(), PartitionSpec(POPULATION_AXIS))
 
 
 def constrain_population(x: jax.Array) -> jax.Array:
@@ -38,7 +26,7 @@ def replicate(tree: Any) -> Any:
     """Inside jit: keep a whole copy of every leaf on every device (small state, read by the host)."""
     if len(jax.devices()) == 1:
         return tree
-    everywhere = NamedSharding(_mesh(), PartitionSpec())
+    everywhere = NamedSharding(mesh(), PartitionSpec())
     return jax.tree.map(lambda a: jax.lax.with_sharding_constraint(a, everywhere), tree)
 
 
@@ -50,7 +38,7 @@ def place_replicated(tree: Any) -> Any:
     """
     if len(jax.devices()) == 1:
         return tree
-    return jax.device_put(tree, NamedSharding(_mesh(), PartitionSpec()))
+    return jax.device_put(tree, NamedSharding(mesh(), PartitionSpec()))
 
 
 def shard_population(x: np.ndarray) -> jax.Array:

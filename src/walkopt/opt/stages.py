@@ -16,7 +16,7 @@ import jax
 import numpy as np
 
 from walkopt.config import Config
-from walkopt.opt import convergence, discovery, ga, refine
+from walkopt.opt import discovery, ga, refine
 from walkopt.opt.objective import Objective
 from walkopt.opt.pick import Candidate
 
@@ -315,7 +315,7 @@ def stages(cfg: Config) -> tuple[Stage, ...]:
     plan.append(RefineStage(configs[-1][1], "refine", 0, n - 1))
     name, last = configs[-1]
     for attempt in range(1, cfg.pick.restarts + 1):
-        c = convergence.half_timestep(last, attempt)
+        c = last.half_timestep(attempt)
         plan.append(kind[-1](c, f"{name}_r{attempt}", n - 1, attempt, n - 2 if n > 1 else None))
         plan.append(RefineStage(c, f"refine_r{attempt}", attempt, len(plan) - 1))
     return tuple(plan)

@@ -1,10 +1,12 @@
-"""Does a walker's gait exist at more than one time step? The same walker at dt and at dt / 2.
+"""The half-time-step check: does a walker's gait exist at more than one time step? The same
+walker at dt and at dt / 2.
 
 A gait found by the search counts only if it survives halving the time step with the same gait:
 it still completes its gait cycles, and its Table I values over the steady cycles (speed, stride
 time, step length) and its mechanical cost of transport change by at most a tolerance (2 % by
 default, `pick.half_timestep_tolerance`). The final pick re-runs its candidates through this check;
-`benchmarks/convergence.py` runs it on parameter files.
+`benchmarks/convergence.py` runs it on parameter files. (It checks the model's time step, not an
+optimizer's convergence.)
 """
 
 from __future__ import annotations
@@ -13,19 +15,11 @@ from typing import Any
 
 import numpy as np
 
+from walkopt import io
 from walkopt.analysis import gait
-from walkopt.config import Config
-from walkopt.opt.objective import Objective
+from walkopt.objective import Objective
 
 TABLE1 = ("speed", "stride_time", "step_length", "mechanical_cost_of_transport")
-
-
-def half_timestep(cfg: Config, halvings: int = 1) -> Config:
-    """`cfg` with its time step halved (`halvings` times)."""
-    dt = cfg.simulation.timestep_s / 2**halvings
-    return cfg.model_copy(
-        update={"simulation": cfg.simulation.model_copy(update={"timestep_s": dt})}
-    )
 
 
 def stance_knee(trace: dict) -> dict[str, float]:
@@ -76,3 +70,14 @@ def compare(full: dict, half: dict, tolerance: float) -> dict[str, Any]:
         c is not None and abs(c) <= tolerance for c in change.values()
     )
     return {"change": change, "tolerance": tolerance, "converged": converged}
+
+
+def check(full: Objective, half: Objective, x: np.ndarray, tolerance: float) -> dict[str, Any]:
+    """The walker x under `full` (at dt) and `half` (the same problem at dt / 2): their tables, the
+    changes, whether it converged.
+
+    The walker is run at dt / 2 first: if it does not complete its cycles there it cannot converge,
+    and its table at dt is built without a trace."""
+    at_half = table(half, x)
+    at_full = table(full, x, traced=bool(at_half["walked"]))
+    return io.jsonable({"dt": at_full, "dt/2": at_half, **compare(at_full, at_half, tolerance)})

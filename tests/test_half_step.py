@@ -9,7 +9,8 @@ import pytest
 
 from walkopt import config
 from walkopt.model import params, trace
-from walkopt.opt import convergence, walking
+from walkopt.walking import half_step
+from walkopt.walking import objective as walking
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 RUNS = sorted(p.parent.name for p in EXAMPLES.glob("*_run/best_params.json"))
@@ -32,7 +33,7 @@ def _assert_converged(cfg: config.Config, p: np.ndarray) -> None:
     check = walking.walking_objective(cfg).check(np.asarray(params.to_normalized(p), np.float32))
     a, b = check["dt"], check["dt/2"]
     assert a["walked"] and b["walked"], (a["steps"], b["steps"])
-    for key in convergence.TABLE1:
+    for key in half_step.TABLE1:
         assert b[key] == pytest.approx(a[key], rel=0.02), key
     assert check["converged"]
     assert abs(b["residual_J"]) <= abs(a["residual_J"]) + 0.5
@@ -49,19 +50,19 @@ def test_the_check_traces_a_walker_only_if_it_completes_its_cycles(monkeypatch):
     unfinished = walking.walking_objective(
         config.parse_config({"simulation": {"gait_cycles": 2, "time_limit_s": 1.0}})
     )
-    t = convergence.table(unfinished, x)
+    t = half_step.table(unfinished, x)
     assert not t["walked"] and t["steps"] >= 1 and not traced
-    assert all(t[k] is None for k in convergence.TABLE1)
+    assert all(t[k] is None for k in half_step.TABLE1)
     assert t["stance_knee"].startswith("not computed")
     assert np.isfinite(t["residual_J"]) and t["ce_positive_J"] > 0.0
     walker = walking.walking_objective(
         config.parse_config({"simulation": {"gait_cycles": 1, "time_limit_s": 2.0}})
     )
-    t = convergence.table(walker, x, traced=False)  # the rollout's values only
+    t = half_step.table(walker, x, traced=False)  # the rollout's values only
     assert t["walked"] and not traced and t["mechanical_cost_of_transport"] > 0.0
-    assert all(t[k] is None for k in convergence.TABLE1[:-1])
+    assert all(t[k] is None for k in half_step.TABLE1[:-1])
     assert t["stance_knee"] == "not computed: not traced"
-    t = convergence.table(walker, x)
+    t = half_step.table(walker, x)
     assert t["walked"] and len(traced) == 1  # describe and the stance knee share one trace
     assert not str(t["stance_knee"]).startswith("not computed")
 
@@ -88,9 +89,9 @@ def test_the_check_traces_at_dt_only_a_walker_that_completes_its_cycles_at_half_
         def table(obj, x, traced=True, half_walks=half_walks, calls=calls):
             calls.append((made[id(obj)], traced))
             walked = made[id(obj)] == dt or half_walks
-            return {"walked": walked, **{k: 1.0 if walked else None for k in convergence.TABLE1}}
+            return {"walked": walked, **{k: 1.0 if walked else None for k in half_step.TABLE1}}
 
-        monkeypatch.setattr(convergence, "table", table)
+        monkeypatch.setattr(half_step, "table", table)
         check = walking.walking_objective(cfg).check(np.zeros(params.DIM, np.float32))
         assert calls == [(dt / 2, True), (dt, half_walks)]
         assert check["converged"] is half_walks
