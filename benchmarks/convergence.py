@@ -1,8 +1,8 @@
 """Does a walker's gait exist at more than one time step? Each walker at dt and dt / 2.
 
 For each parameter file this rolls out the nominal start with the config's time step and with half
-of it (`walkopt.walking.half_step`, the check of the final pick), and reports: whether each walks its
-gait cycles, Table I values over the steady cycles (speed, stride time, step length) and the
+of it (`walkopt.walking.half_step`, the check of the final pick), and reports: whether each walks
+its gait cycles, Table I values over the steady cycles (speed, stride time, step length) and the
 mechanical cost of transport, their relative change and whether it converged (every change within
 `pick.half_timestep_tolerance`), the energy ledger's residual at both steps, and the stance knee's
 loading-response flexion peak and midstance minimum (right leg, mean over the steady cycles) beside

@@ -162,7 +162,8 @@ class Walking:
         return {k: jnp.asarray(v) for k, v in m.items()}
 
     def record_trace(self, x: np.ndarray) -> dict[str, np.ndarray]:
-        """The nominal-start rollout of x (in the box), run past the cost horizon, as trace arrays."""
+        """The nominal-start rollout of x (in the box), run past the cost horizon, as trace
+        arrays."""
         st, out = self.record(jnp.asarray(params.to_physical(x), jnp.float32))
         return trace_arrays(self.long, st, out, TRACE_EVERY)
 
@@ -190,7 +191,8 @@ class Walking:
         return out
 
     def check(self, x: np.ndarray) -> dict:
-        """The walker at dt and dt / 2 (`half_step.check`): tables, changes, whether it converged."""
+        """The walker at dt and dt / 2 (`half_step.check`): tables, changes, whether it
+        converged."""
         tolerance = float(self.cfg.pick.half_timestep_tolerance)
         return half_step.check(self.objective, self.halved, x, tolerance)
 
