@@ -19,11 +19,32 @@ from walkopt.opt.synthetic import rastrigin
 EVALUATE = """
 import sys
 import numpy as np
-from walkopt.opt.sharding import evaluate_sharded, initialize_distributed, shard_population
+from walkopt.opt.sharding import initialize_distributed, population_sharding
 from walkopt.opt.synthetic import rastrigin
 initialize_distributed()
 import jax
+import jax.numpy as jnp
+from jax.experimental import multihost_utils
 print("INIT_OK", flush=True)
+
+
+def shard_population(x):
+    # a host population (the same in every process) -> one global array split over the devices
+    sharding = population_sharding(x.shape[0])
+    if sharding is None:
+        return jnp.asarray(x)
+    return jax.make_array_from_callback(x.shape, sharding, lambda index: x[index])
+
+
+def evaluate_sharded(objective, x):
+    # a host population evaluated split over all devices of all processes; every process gets all
+    metrics = objective.evaluate(shard_population(x))
+    if jax.process_count() == 1:
+        return {k: np.asarray(v) for k, v in metrics.items()}
+    gather = multihost_utils.process_allgather
+    return {k: np.asarray(gather(v, tiled=True)) for k, v in metrics.items()}
+
+
 x = np.random.default_rng(0).random((8, 19), dtype=np.float32)
 local = [s.data.shape for s in shard_population(x).addressable_shards]
 print("PROCESSES", jax.process_count(), "DEVICES", len(jax.devices()), "LOCAL", local, flush=True)

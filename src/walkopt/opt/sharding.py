@@ -7,13 +7,9 @@ import os
 from typing import Any
 
 import jax
-import jax.numpy as jnp
-import numpy as np
-from jax.experimental import multihost_utils
 from jax.sharding import NamedSharding, PartitionSpec
 
 from walkopt.mesh import mesh, population_sharding
-from walkopt.opt.objective import Objective
 
 
 def constrain_population(x: jax.Array) -> jax.Array:
@@ -39,25 +35,6 @@ def place_replicated(tree: Any) -> Any:
     if len(jax.devices()) == 1:
         return tree
     return jax.device_put(tree, NamedSharding(mesh(), PartitionSpec()))
-
-
-def shard_population(x: np.ndarray) -> jax.Array:
-    """A host population (the same in every process) -> one global array split over the devices."""
-    x = np.asarray(x)
-    sharding = population_sharding(x.shape[0])
-    if sharding is None:
-        return jnp.asarray(x)
-    return jax.make_array_from_callback(x.shape, sharding, lambda index: x[index])
-
-
-def evaluate_sharded(objective: Objective, x: np.ndarray) -> dict[str, np.ndarray]:
-    """Evaluate a host population split over all devices of all processes; every process gets all."""
-    metrics = objective.evaluate(shard_population(x))
-    if jax.process_count() == 1:
-        return {k: np.asarray(v) for k, v in metrics.items()}
-    return {
-        k: np.asarray(multihost_utils.process_allgather(v, tiled=True)) for k, v in metrics.items()
-    }
 
 
 DISTRIBUTED_ENV = ("WALKOPT_COORDINATOR", "WALKOPT_NUM_PROCESSES", "WALKOPT_PROCESS_ID")
