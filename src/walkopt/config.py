@@ -28,7 +28,7 @@ from pydantic import (
     model_validator,
 )
 
-from walkopt import yaml12
+from walkopt import io, yaml12
 from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS, MAX_DT, MIN_DT
 
 
@@ -402,8 +402,7 @@ _REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring = 2, 4, 4, 40
 
 def _short(value: Any) -> str:
     """A value on one line, cut short (bounded work whatever its size)."""
-    text = _REPR.repr(value).replace("\n", " ")
-    return text if len(text) <= 60 else text[:57] + "..."
+    return io.short(_REPR.repr(value), 60)
 
 
 _EXPECTED = {

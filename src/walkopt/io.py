@@ -32,6 +32,13 @@ def write_text(path: Path, text: str) -> None:
     write_bytes(path, text.encode())
 
 
+def short(text: str, limit: int) -> str:
+    """`text` on one line, cut to at most `limit` characters ("..." marks the cut): a value in an
+    error message."""
+    text = text.replace("\n", " ")
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def jsonable(doc: Any) -> Any:
     """Non-finite floats -> None and numpy scalars -> Python scalars, recursively (strict JSON)."""
     if isinstance(doc, np.generic):

@@ -306,8 +306,7 @@ def _object(pairs: list[tuple[str, object]]) -> _Object:
 
 def _short(value: object) -> str:
     """A value from a file as JSON, on one line and cut short."""
-    text = json.dumps(value)
-    return text if len(text) <= 40 else text[:37] + "..."
+    return io.short(json.dumps(value), 40)
 
 
 _ENTRY_KEYS = ("name", "unit", "value", "lower", "upper")  # what save_json writes per parameter
