@@ -28,7 +28,8 @@ import numpy as np
 
 from walkopt.config import load_config
 from walkopt.model import params
-from walkopt.opt import discovery, ga, walking
+from walkopt.opt import discovery, ga
+from walkopt.walking import objective as walking
 
 ROOT = Path(__file__).resolve().parents[1]
 HANDED_ON = 256  # points each arm hands on (the 10-cycle map's `discovery.starts`)
@@ -84,7 +85,7 @@ def ten_cycles(test, x: np.ndarray) -> dict:
     speed, c_mt = m["mean_speed_m_s"][walked], m["cost_of_transport"][walked]
     human = (speed >= HUMAN[0]) & (speed <= HUMAN[1])
     return {
-        "handed_on": int(len(x)),
+        "handed_on": len(x),
         "walkers": int(walked.sum()),
         "speed_columns": int(np.unique(np.floor(speed / 0.1)).size),
         "speed_span_m_s": float(speed.max() - speed.min()) if speed.size else 0.0,
