@@ -28,7 +28,7 @@ from pydantic import (
     model_validator,
 )
 
-from walkopt import yaml12
+from walkopt import io, yaml12
 from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS, MAX_DT, MIN_DT
 
 
@@ -229,7 +229,7 @@ class Pick(_Section):
 
     candidates: int = Field(8, ge=1, le=1000)
     half_timestep: bool = True
-    """Re-run each walker at dt / 2 (`walkopt.opt.convergence`); a walker whose gait changes by
+    """Re-run each walker at dt / 2 (`walkopt.walking.half_step`); a walker whose gait changes by
     more than `half_timestep_tolerance` is passed over while another candidate may still pass."""
     half_timestep_tolerance: float = Field(0.02, gt=0.0, le=1.0)
     restarts: int = Field(0, ge=0, le=4)
@@ -380,6 +380,13 @@ class Config(_Section):
             update["stages"] = (first.model_copy(update={"ga": ga}), *self.stages[1:])
         return self.model_copy(update=update)
 
+    def half_timestep(self, halvings: int = 1) -> Config:
+        """This config with its time step halved (`halvings` times)."""
+        dt = self.simulation.timestep_s / 2**halvings
+        return self.model_copy(
+            update={"simulation": self.simulation.model_copy(update={"timestep_s": dt})}
+        )
+
     def fingerprint(self) -> str:
         """Hash of everything that determines the results: all but `output`, and the content of
         the parameter file the search starts from (None when it cannot be read)."""
@@ -399,8 +406,7 @@ _REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring = 2, 4, 4, 40
 
 def _short(value: Any) -> str:
     """A value on one line, cut short (bounded work whatever its size)."""
-    text = _REPR.repr(value).replace("\n", " ")
-    return text if len(text) <= 60 else text[:57] + "..."
+    return io.short(_REPR.repr(value), 60)
 
 
 _EXPECTED = {
