@@ -16,6 +16,7 @@ legs and batches. Velocities are + when lengthening.
 """
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import jax
@@ -363,6 +364,24 @@ def fibre_step(
     """
     c = mtu_constants(p)
     l0 = jnp.asarray(l0)
+    balance, velocity = _fibre_residuals(l0, q, cl, p, act, dt, c)
+    bracket = _fibre_bracket(balance, l0, q, cl, c, dt)
+    l = _fibre_newton(balance, velocity, l0, bracket, dt, iterations)
+    l = _fibre_implicit(balance, l, l0, c)
+    r, f_bal = balance(l)
+    return FibreStep(l, (l - l0) / dt, f_bal, r)
+
+
+def _fibre_residuals(
+    l0: Array,
+    q: ArrayLike,
+    cl: clutch.ClutchState,
+    p: Params,
+    act: ArrayLike,
+    dt: float,
+    c: MTUConstants,
+) -> tuple[Callable[[Array], tuple[Array, Array]], Callable[[Array], Array]]:
+    """The backward-Euler force residual g(l) (with F_bal) and the explicit CE velocity at l."""
 
     def balance(l_ce: Array) -> tuple[Array, Array]:
         _, f_fib = tendon_forces(l_ce, q, cl, p)[:2]
@@ -374,6 +393,18 @@ def fibre_step(
         _, f_fib = tendon_forces(l_ce, q, cl, p)[:2]
         return fibre_velocity(l_ce, f_fib, act, c.f_max, c.l_opt, c.v_max)[0]
 
+    return balance, velocity
+
+
+def _fibre_bracket(
+    balance: Callable[[Array], tuple[Array, Array]],
+    l0: Array,
+    q: ArrayLike,
+    cl: clutch.ClutchState,
+    c: MTUConstants,
+    dt: float,
+) -> tuple[Array, Array, Array, Array]:
+    """The root bracket of g over the admissible CE speeds, narrowed to the smooth piece."""
     reach = dt * c.v_max * c.l_opt
     bracket = (l0 - 1.001 * reach, l0 + 1.001 * V_ECC_MAX * reach)
     bracket = (*bracket, balance(bracket[0])[0], balance(bracket[1])[0])
@@ -384,6 +415,18 @@ def fibre_step(
     akp = jnp.where(cl.engaged[:, 4], akp, taut[:, 0])
     for kink in (taut, taut.at[:, 0].set(akp)):
         bracket = _narrow(bracket, kink, balance(jnp.clip(kink, *bracket[:2]))[0])
+    return bracket
+
+
+def _fibre_newton(
+    balance: Callable[[Array], tuple[Array, Array]],
+    velocity: Callable[[Array], Array],
+    l0: Array,
+    bracket: tuple[Array, Array, Array, Array],
+    dt: float,
+    iterations: int,
+) -> Array:
+    """Safeguarded Newton on g from the linearly implicit Euler step, secant where it leaves."""
     v0, dv0 = jax.jvp(velocity, (l0,), (jnp.ones_like(l0),))
     l = jnp.clip(l0 + dt * v0 / (1.0 - dt * jnp.minimum(dv0, 0.0)), *bracket[:2])
     for _ in range(iterations):
@@ -394,6 +437,13 @@ def fibre_step(
         secant = (lo * g_hi - hi * g_lo) / jnp.where(g_hi < g_lo, g_hi - g_lo, -1.0)
         inside = (dr < 0.0) & (newton > lo) & (newton < hi)
         l = jnp.where(inside, newton, jnp.clip(secant, lo, hi))
+    return l
+
+
+def _fibre_implicit(
+    balance: Callable[[Array], tuple[Array, Array]], l: Array, l0: Array, c: MTUConstants
+) -> Array:
+    """The root l with the implicit function theorem's gradient (l0's where it is no root)."""
     # the iterations are not differentiated: at a root the gradient is the implicit function
     # theorem's, dl = -(dg/dtheta) / (dg/dl), added without changing the value; where the step
     # ended at a bound (the load has no balance) the length moves with l0
@@ -403,9 +453,7 @@ def fibre_step(
     implicit = l - (r - jax.lax.stop_gradient(r)) / jax.lax.stop_gradient(
         jnp.where(solved, dr, -1.0)
     )
-    l = jnp.where(solved, implicit, l + (l0 - jax.lax.stop_gradient(l0)))
-    r, f_bal = balance(l)
-    return FibreStep(l, (l - l0) / dt, f_bal, r)
+    return jnp.where(solved, implicit, l + (l0 - jax.lax.stop_gradient(l0)))
 
 
 def tendon_forces(

@@ -119,15 +119,7 @@ def init(sim: Simulator, p: Params, speed_factor: jnp.ndarray | float = 1.0) -> 
     return State(
         data=d,
         ground=contact.init_contact(pts[:, 0]),
-        gait=control.GaitState(
-            fsm=fsm,
-            stance=jnp.array([True, True]),
-            flat=jnp.array([False, True]),
-            stance_time=jnp.zeros(2),
-            unloaded_time=jnp.zeros(2),
-            knee_vel=d.qvel[3:].reshape(2, 3)[:, 1],
-            flexed=jnp.zeros(2, bool),
-        ),
+        gait=_start_gait(fsm, d),
         # the start counts as fully loaded: no event at the first step carries a timing
         timing=timing.init(jnp.full((2, 2), sim.bw, d.qpos.dtype), q[:, 1])
         if sim.cfg.event_timing
@@ -137,28 +129,52 @@ def init(sim: Simulator, p: Params, speed_factor: jnp.ndarray | float = 1.0) -> 
         act=act,
         delay_ap=control.delay_init(f_fibre[:, 0], sim.cc.delay_ap, sim.cfg.dt),
         delay_hip=control.delay_init(hip_signals(d.qpos, d.qvel), sim.cc.delay_hip, sim.cfg.dt),
-        metrics=Metrics(
-            x0=d.qpos[0],
-            distance=zero,
-            steps=jnp.int32(0),
-            cycles=jnp.int32(0),
-            last_leg=jnp.int32(0),
-            work_ce=zero,
-            work_ankle_pd=zero,
-            work_limits=zero,
-            ledger=ledger.init(
-                ledger.body_energy(
-                    d.qvel, mjx.full_m(sim.mx, d), sim.total_mass, d.subtree_com[1, 2]
-                ),
-                muscle.tendon_energy(l_ce, q, p),
-                clutch.spring_energy(
-                    cl, clutch.unit_lengths(q, l_ce[:, 0]), clutch.spring_constants(p)
-                ),
-            ),
-            fallen=jnp.array(False),
-            done=jnp.array(False),
-            fall_time=zero + jnp.inf,
-            finish_time=zero + jnp.inf,
-        ),
+        metrics=_start_metrics(sim, d, q, l_ce, cl, p, zero),
         i=jnp.int32(0),
+    )
+
+
+def _start_gait(fsm: jnp.ndarray, d: mjx.Data) -> control.GaitState:
+    """The gait state at the start: both feet in stance, the left one flat."""
+    return control.GaitState(
+        fsm=fsm,
+        stance=jnp.array([True, True]),
+        flat=jnp.array([False, True]),
+        stance_time=jnp.zeros(2),
+        unloaded_time=jnp.zeros(2),
+        knee_vel=d.qvel[3:].reshape(2, 3)[:, 1],
+        flexed=jnp.zeros(2, bool),
+    )
+
+
+def _start_metrics(
+    sim: Simulator,
+    d: mjx.Data,
+    q: jnp.ndarray,
+    l_ce: jnp.ndarray,
+    cl: clutch.ClutchState,
+    p: Params,
+    zero: jnp.ndarray,
+) -> Metrics:
+    """The metrics at the start: nothing walked or done yet, the energy ledger at its start."""
+    return Metrics(
+        x0=d.qpos[0],
+        distance=zero,
+        steps=jnp.int32(0),
+        cycles=jnp.int32(0),
+        last_leg=jnp.int32(0),
+        work_ce=zero,
+        work_ankle_pd=zero,
+        work_limits=zero,
+        ledger=ledger.init(
+            ledger.body_energy(d.qvel, mjx.full_m(sim.mx, d), sim.total_mass, d.subtree_com[1, 2]),
+            muscle.tendon_energy(l_ce, q, p),
+            clutch.spring_energy(
+                cl, clutch.unit_lengths(q, l_ce[:, 0]), clutch.spring_constants(p)
+            ),
+        ),
+        fallen=jnp.array(False),
+        done=jnp.array(False),
+        fall_time=zero + jnp.inf,
+        finish_time=zero + jnp.inf,
     )
