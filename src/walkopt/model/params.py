@@ -370,44 +370,12 @@ def from_map(path: str | Path, cell: int) -> np.ndarray:
 
 def from_doc(doc: _Object, where: str) -> np.ndarray:
     """A parameter document (see `load_json`) -> physical vector; `where` names it in errors."""
-
-    def known(name: object, at: str) -> str:
-        if not isinstance(name, str):
-            raise ParamsError(f"{at}: a parameter name must be a string, got {_short(name)}")
-        if name not in INDEX:
-            raise ParamsError(f"{at}: unknown parameter {name!r}")
-        return name
-
-    given: list[tuple[str, object, dict]] = []  # (name, value, the entry) in file order
     if "parameters" in doc:  # the format of save_json
-        extra = [k for k in doc if k not in ("parameters", "normalized")]
-        if doc.repeated:
-            raise ParamsError(f"{where}: key {doc.repeated[0]!r} is given more than once")
-        if extra:
-            raise ParamsError(f"{where}: unknown key {extra[0]!r} next to 'parameters'")
-        entries = doc["parameters"]
-        if not isinstance(entries, list):
-            raise ParamsError(f"{where}: 'parameters' must be a list of objects")
-        for i, entry in enumerate(entries):
-            at = f"{where}: parameters[{i}]"
-            if not isinstance(entry, dict):
-                raise ParamsError(f"{at} must be an object, got {_short(entry)}")
-            if "name" not in entry:
-                raise ParamsError(f"{at} has no 'name'")
-            name = known(entry["name"], at)
-            at = f"{where}: {name!r}"
-            if entry.repeated:
-                raise ParamsError(f"{at}: its entry gives {entry.repeated[0]!r} more than once")
-            unknown = [k for k in entry if k not in _ENTRY_KEYS]
-            if unknown:
-                raise ParamsError(f"{at}: unknown key {unknown[0]!r} in its entry")
-            if "value" not in entry:
-                raise ParamsError(f"{at}: its entry has no 'value'")
-            given.append((name, entry["value"], entry))
+        given = _listed_entries(doc, where)
     else:  # a flat {name: value} object
         if doc.repeated:
             raise ParamsError(f"{where}: {doc.repeated[0]!r} is given more than once")
-        given = [(known(name, where), value, {}) for name, value in doc.items()]
+        given = [(_known(name, where), value, {}) for name, value in doc.items()]
 
     out = defaults()
     seen: set[str] = set()
@@ -416,23 +384,7 @@ def from_doc(doc: _Object, where: str) -> np.ndarray:
         if name in seen:
             raise ParamsError(f"{at} is given more than once")
         seen.add(name)
-        p = PARAMETERS[INDEX[name]]
-        if "unit" in entry and entry["unit"] != p.unit:
-            unit = entry["unit"]
-            raise ParamsError(f"{at}: unit {_short(unit)} is not its unit {json.dumps(p.unit)}")
-        for key, bound in (("lower", p.lower), ("upper", p.upper)):
-            if key in entry and _number(entry[key]) != bound:
-                raise ParamsError(
-                    f"{at}: {key} bound {_short(entry[key])} is not the model's {bound:g} "
-                    "(a file of another model version?)"
-                )
-        number = _number(value)
-        if number is None or not math.isfinite(number):
-            raise ParamsError(f"{at} must be a finite number, got {_short(value)}")
-        slack = BOUND_ROUNDING * (p.upper - p.lower)
-        if not p.lower - slack <= number <= p.upper + slack:
-            raise ParamsError(f"{at} = {_short(value)} {p.unit} is outside [{p.lower}, {p.upper}]")
-        out[INDEX[name]] = min(max(number, p.lower), p.upper)
+        out[INDEX[name]] = _checked_value(PARAMETERS[INDEX[name]], value, entry, at)
     missing = [n for n in NAMES if n not in seen]
     if missing:
         raise ParamsError(
@@ -441,6 +393,66 @@ def from_doc(doc: _Object, where: str) -> np.ndarray:
     if "normalized" in doc:
         _check_normalized(doc["normalized"], out, where)
     return out
+
+
+def _known(name: object, at: str) -> str:
+    """A parameter name of the model, checked (`at` names its place in errors)."""
+    if not isinstance(name, str):
+        raise ParamsError(f"{at}: a parameter name must be a string, got {_short(name)}")
+    if name not in INDEX:
+        raise ParamsError(f"{at}: unknown parameter {name!r}")
+    return name
+
+
+def _listed_entries(doc: _Object, where: str) -> list[tuple[str, object, dict]]:
+    """(name, value, the entry) in file order from a document in the format of save_json."""
+    extra = [k for k in doc if k not in ("parameters", "normalized")]
+    if doc.repeated:
+        raise ParamsError(f"{where}: key {doc.repeated[0]!r} is given more than once")
+    if extra:
+        raise ParamsError(f"{where}: unknown key {extra[0]!r} next to 'parameters'")
+    entries = doc["parameters"]
+    if not isinstance(entries, list):
+        raise ParamsError(f"{where}: 'parameters' must be a list of objects")
+    return [_entry(entry, f"{where}: parameters[{i}]", where) for i, entry in enumerate(entries)]
+
+
+def _entry(entry: object, at: str, where: str) -> tuple[str, object, dict]:
+    """One checked entry of a save_json document's 'parameters' list: (name, value, entry)."""
+    if not isinstance(entry, dict):
+        raise ParamsError(f"{at} must be an object, got {_short(entry)}")
+    if "name" not in entry:
+        raise ParamsError(f"{at} has no 'name'")
+    name = _known(entry["name"], at)
+    at = f"{where}: {name!r}"
+    if entry.repeated:
+        raise ParamsError(f"{at}: its entry gives {entry.repeated[0]!r} more than once")
+    unknown = [k for k in entry if k not in _ENTRY_KEYS]
+    if unknown:
+        raise ParamsError(f"{at}: unknown key {unknown[0]!r} in its entry")
+    if "value" not in entry:
+        raise ParamsError(f"{at}: its entry has no 'value'")
+    return name, entry["value"], entry
+
+
+def _checked_value(p: Parameter, value: object, entry: dict, at: str) -> float:
+    """A parameter's value checked against its entry's unit and bounds, clipped to its range."""
+    if "unit" in entry and entry["unit"] != p.unit:
+        unit = entry["unit"]
+        raise ParamsError(f"{at}: unit {_short(unit)} is not its unit {json.dumps(p.unit)}")
+    for key, bound in (("lower", p.lower), ("upper", p.upper)):
+        if key in entry and _number(entry[key]) != bound:
+            raise ParamsError(
+                f"{at}: {key} bound {_short(entry[key])} is not the model's {bound:g} "
+                "(a file of another model version?)"
+            )
+    number = _number(value)
+    if number is None or not math.isfinite(number):
+        raise ParamsError(f"{at} must be a finite number, got {_short(value)}")
+    slack = BOUND_ROUNDING * (p.upper - p.lower)
+    if not p.lower - slack <= number <= p.upper + slack:
+        raise ParamsError(f"{at} = {_short(value)} {p.unit} is outside [{p.lower}, {p.upper}]")
+    return min(max(number, p.lower), p.upper)
 
 
 BOUND_ROUNDING = 1e-6
