@@ -151,9 +151,52 @@ def _search(
     """The stages and picks of `search`, from the checkpoint `doc` if resumed."""
     run_dir = Path(cfg.output.dir)
     writer = jax.process_index() == 0
-    dim = objectives[0].dim
+    books, at, states, picks = _restore(cfg, plan, doc, prepared, writer, objectives[0].dim)
+    if doc and writer:
+        done = ", ".join(
+            f"{s.description} {'{}/{}'.format(*s.progress(x))} done" for s, x in zip(plan, states)
+        )
+        print(f"resuming {run_dir} in stage {doc['stage']} ({done})", file=sys.stderr)
+
+    complete = True
+    with display.progress(quiet or not writer) as bar:
+        for i, stage in enumerate(plan):
+            if i >= len(states):
+                _start_stage(cfg, objectives[i], plan, i, states, books, picks)
+            task = display.add_stage(bar, stage.description, *stage.progress(states[i]))
+            if i >= at and not _run_stage(
+                objectives[i], plan, i, states, books, picks, bar, task, stop
+            ):
+                complete = False
+                break
+            if i + 1 < len(plan) and plan[i + 1].attempt == stage.attempt:
+                continue  # the pick comes after the last stage of a run
+            if len(picks) <= stage.attempt and not _pick_run(
+                cfg, objectives[i], plan, stage, states, books, picks, stop
+            ):
+                complete = False
+                break
+            if picks[stage.attempt].passed:
+                break
+    if complete:
+        books.save("done", plan, states, picks)
+    scored = _scored_with(plan, objectives, states, picks)
+    summary = _finish(cfg, scored, plan, states, books, complete, picks)
+    return Outcome(complete, run_dir, summary)
+
+
+def _restore(
+    cfg: Config,
+    plan: tuple[Stage, ...],
+    doc: dict[str, Any] | None,
+    prepared: runs.Prepared | None,
+    writer: bool,
+    dim: int,
+) -> tuple[_Books, int, list[Any], list[pick.Pick]]:
+    """The books, the stage to go on in, the states and the picks of the checkpoint `doc` (or of
+    a fresh run)."""
+    run_dir = Path(cfg.output.dir)
     names = [s.name for s in plan]
-    k = cfg.pick.candidates
     try:
         books = _Books(
             run_dir,
@@ -172,70 +215,84 @@ def _search(
         picks = [pick.from_doc(p) for p in doc.get("picks", [])] if doc else []
     except (KeyError, TypeError, ValueError, IndexError, AttributeError):
         raise RunError(f"checkpoint {run_dir / 'checkpoint.pkl'} is corrupt") from None
-    if doc and writer:
-        done = ", ".join(
-            f"{s.description} {'{}/{}'.format(*s.progress(x))} done" for s, x in zip(plan, states)
-        )
-        print(f"resuming {run_dir} in stage {doc['stage']} ({done})", file=sys.stderr)
+    return books, at, states, picks
 
-    complete = True
-    with display.progress(quiet or not writer) as bar:
-        for i, stage in enumerate(plan):
-            if i >= len(states):
-                j = stage.start_from
-                start = [] if j is None else plan[j].result(states[j], max(k, stage.starts))
-                states.append(stage.init(objectives[i], start))
-                books.evaluations += stage.init_evaluations
-                books.save(stage.name, plan, states, picks)
-            task = display.add_stage(bar, stage.description, *stage.progress(states[i]))
-            if i >= at:
-                tick = time.perf_counter()
-                while not stage.done(states[i]):
-                    if stop():
-                        complete = False
-                        break
-                    states[i], row = stage.step(objectives[i], states[i])
-                    now = time.perf_counter()
-                    row["rollouts_per_s"] = row.pop("rollouts") / max(now - tick, 1e-9)
-                    row["wall_s"] = books.wall()
-                    tick = now
-                    books.evaluations += row.pop("evaluations")
-                    books.history.append(row)
-                    books.save(stage.name, plan, states, picks)
-                    display.show_row(
-                        bar,
-                        task,
-                        stage.progress(states[i])[0],
-                        row,
-                        isinstance(stage, SEARCH_STAGES),
-                    )
-                if not complete:
-                    break
-            if i + 1 < len(plan) and plan[i + 1].attempt == stage.attempt:
-                continue  # the pick comes after the last stage of a run
-            if len(picks) <= stage.attempt:
-                _finish(cfg, objectives[i], plan, states, books, False, picks)  # the result so far
-                chosen = _pick(cfg, objectives[i], plan, states, stage.attempt, stop)
-                if chosen is None:
-                    complete = False
-                    break
-                picks.append(chosen)
-                books.save(stage.name, plan, states, picks)
-                if writer and not chosen.passed and stage.attempt < cfg.pick.restarts:
-                    again = next(s for s in plan if s.attempt == stage.attempt + 1)
-                    print(
-                        "the pick found no walker that passes; restart "
-                        f"{stage.attempt + 1} of {cfg.pick.restarts}: {again.name} at a time "
-                        f"step of {again.cfg.simulation.timestep_s * 1e3:g} ms",
-                        file=sys.stderr,
-                    )
-            if picks[stage.attempt].passed:
-                break
-    if complete:
-        books.save("done", plan, states, picks)
-    scored = _scored_with(plan, objectives, states, picks)
-    summary = _finish(cfg, scored, plan, states, books, complete, picks)
-    return Outcome(complete, run_dir, summary)
+
+def _start_stage(
+    cfg: Config,
+    objective: Objective,
+    plan: tuple[Stage, ...],
+    i: int,
+    states: list[Any],
+    books: _Books,
+    picks: list[pick.Pick],
+) -> None:
+    """Start stage i (from its start stage's result) and save the checkpoint."""
+    stage = plan[i]
+    j = stage.start_from
+    start = [] if j is None else plan[j].result(states[j], max(cfg.pick.candidates, stage.starts))
+    states.append(stage.init(objective, start))
+    books.evaluations += stage.init_evaluations
+    books.save(stage.name, plan, states, picks)
+
+
+def _run_stage(
+    objective: Objective,
+    plan: tuple[Stage, ...],
+    i: int,
+    states: list[Any],
+    books: _Books,
+    picks: list[pick.Pick],
+    bar: Any,
+    task: Any,
+    stop: Callable[[], bool],
+) -> bool:
+    """Step stage i until it is done, saving and showing each step; False if stopped."""
+    stage = plan[i]
+    tick = time.perf_counter()
+    while not stage.done(states[i]):
+        if stop():
+            return False
+        states[i], row = stage.step(objective, states[i])
+        now = time.perf_counter()
+        row["rollouts_per_s"] = row.pop("rollouts") / max(now - tick, 1e-9)
+        row["wall_s"] = books.wall()
+        tick = now
+        books.evaluations += row.pop("evaluations")
+        books.history.append(row)
+        books.save(stage.name, plan, states, picks)
+        display.show_row(
+            bar, task, stage.progress(states[i])[0], row, isinstance(stage, SEARCH_STAGES)
+        )
+    return True
+
+
+def _pick_run(
+    cfg: Config,
+    objective: Objective,
+    plan: tuple[Stage, ...],
+    stage: Stage,
+    states: list[Any],
+    books: _Books,
+    picks: list[pick.Pick],
+    stop: Callable[[], bool],
+) -> bool:
+    """The pick of the run of the stages that `stage` ends, saved; False if stopped."""
+    _finish(cfg, objective, plan, states, books, False, picks)  # the result so far
+    chosen = _pick(cfg, objective, plan, states, stage.attempt, stop)
+    if chosen is None:
+        return False
+    picks.append(chosen)
+    books.save(stage.name, plan, states, picks)
+    if books.writer and not chosen.passed and stage.attempt < cfg.pick.restarts:
+        again = next(s for s in plan if s.attempt == stage.attempt + 1)
+        print(
+            "the pick found no walker that passes; restart "
+            f"{stage.attempt + 1} of {cfg.pick.restarts}: {again.name} at a time "
+            f"step of {again.cfg.simulation.timestep_s * 1e3:g} ms",
+            file=sys.stderr,
+        )
+    return True
 
 
 def _scored_with(
@@ -307,11 +364,54 @@ def _finish(
     """The summary and best_params.json of the result so far (a pick's, or before the first pick
     the best point of the latest stages); when complete, also the result's trace and metrics."""
     ran = list(zip(plan, states))
+    summary = _summary(cfg, objective, ran, books, complete)
+    if not books.writer:
+        return summary
+    run_dir = books.path
+    mapped = [(s, x) for s, x in ran if isinstance(s, DiscoveryStage)]
+    if mapped:
+        runs.write_map(run_dir / "map.csv", _map_rows(*mapped[-1], objective))
+    if not picks:
+        attempt = [s for s, _ in ran if isinstance(s, SEARCH_STAGES)][-1].attempt
+        latest = _results(plan, states, cfg.pick.candidates, attempt)
+        _take(summary, objective, run_dir, min(latest, key=lambda c: c.search_cost))
+        files.write_json(run_dir / "summary.json", summary)
+        return summary
+    chosen = _chosen(picks)
+    _take(
+        summary,
+        objective,
+        run_dir,
+        chosen.candidate,
+        walked=chosen.walked,
+        converged=None if chosen.check is None else chosen.check["converged"],
+        half_timestep=chosen.check,
+        picked_from=[t for p in picks for t in p.tried],
+    )
+    # cheapest and most valuable first: a failure in trace/describe keeps the parameters
+    files.write_json(run_dir / "summary.json", summary)
+    if complete:
+        if objective.trace is not None:
+            files.write_npz(run_dir / "trace.npz", objective.trace(chosen.candidate.x))
+        if objective.describe is not None:
+            summary = {**objective.describe(chosen.candidate.x), **summary}
+        files.write_json(run_dir / "summary.json", summary)
+    return summary
+
+
+def _summary(
+    cfg: Config,
+    objective: Objective,
+    ran: list[tuple[Stage, Any]],
+    books: _Books,
+    complete: bool,
+) -> dict[str, Any]:
+    """The summary's fields of the stages run so far (the result's are added by `_take`)."""
     by_stage = {s.name: s.summary(x) for s, x in ran}
     ga_ran = [s for s, _ in ran if isinstance(s, SEARCH_STAGES)]
     last = by_stage[ga_ran[-1].name]
     refined = [by_stage[s.name] for s, _ in ran if isinstance(s, RefineStage)]
-    summary: dict[str, Any] = {
+    return {
         "problem": objective.name,
         "algorithm": last["algorithm"],
         "refine_method": cfg.refine.method,
@@ -328,41 +428,19 @@ def _finish(
         "wall_s": books.wall(),
         "stages": list(by_stage.values()),
     }
-    if not books.writer:
-        return summary
-    run_dir = books.path
-    mapped = [(s, x) for s, x in ran if isinstance(s, DiscoveryStage)]
-    if mapped:
-        runs.write_map(run_dir / "map.csv", _map_rows(*mapped[-1], objective))
 
-    def take(c: pick.Candidate, **extra: Any) -> None:
-        """Make c the run's result: its summary fields and, if the objective saves its points (the
-        walking model), best_params.json."""
-        summary.update(
-            best_cost=c.search_cost, best_from=c.label, best_x=[float(v) for v in c.x], **extra
-        )
-        if objective.save is not None:
-            objective.save(run_dir / "best_params.json", c.x)
 
-    if not picks:
-        latest = _results(plan, states, cfg.pick.candidates, ga_ran[-1].attempt)
-        take(min(latest, key=lambda c: c.search_cost))
-        files.write_json(run_dir / "summary.json", summary)
-        return summary
-    chosen = _chosen(picks)
-    take(
-        chosen.candidate,
-        walked=chosen.walked,
-        converged=None if chosen.check is None else chosen.check["converged"],
-        half_timestep=chosen.check,
-        picked_from=[t for p in picks for t in p.tried],
+def _take(
+    summary: dict[str, Any],
+    objective: Objective,
+    run_dir: Path,
+    c: pick.Candidate,
+    **extra: Any,
+) -> None:
+    """Make c the run's result: its summary fields and, if the objective saves its points (the
+    walking model), best_params.json."""
+    summary.update(
+        best_cost=c.search_cost, best_from=c.label, best_x=[float(v) for v in c.x], **extra
     )
-    # cheapest and most valuable first: a failure in trace/describe keeps the parameters
-    files.write_json(run_dir / "summary.json", summary)
-    if complete:
-        if objective.trace is not None:
-            files.write_npz(run_dir / "trace.npz", objective.trace(chosen.candidate.x))
-        if objective.describe is not None:
-            summary = {**objective.describe(chosen.candidate.x), **summary}
-        files.write_json(run_dir / "summary.json", summary)
-    return summary
+    if objective.save is not None:
+        objective.save(run_dir / "best_params.json", c.x)
