@@ -437,7 +437,6 @@ def build_report(
 ) -> Report:
     """Every file of the report of a results folder from its checked inputs (`read_inputs`), in
     memory."""
-    summary_path = run_dir / "summary.json"
     left_out: dict[str, list[str]] = {}  # why -> the parts left out for it
 
     def attempt(part: str, make: Callable[[], T]) -> T | None:
@@ -455,14 +454,7 @@ def build_report(
     opensim = attempt(f"{MOTION} and {FORCES}", lambda: opensim_files(trace)) or {}
     files.update((name, text.encode()) for name, text in opensim.items())
     result = attempt(ANALYSIS, lambda: gait.summarize(trace, summary))
-    if not summary_path.exists():
-        left_out[f"there is no {summary_path}"] = ["Table I's c_mt", "the energy ledger"]
-    elif "energy" not in summary:
-        left_out[f"{summary_path} has no energy ledger (key energy)"] = ["the energy ledger"]
-    if COST_KEY in summary and summary[COST_KEY] is None:
-        left_out[f"{summary_path} gives none (the walker does not complete its cycles)"] = [
-            "Table I's c_mt"
-        ]
+    left_out.update(_summary_gaps(run_dir / "summary.json", summary))
     not_computed = [f"{'; '.join(parts)}. Why: {why}" for why, parts in left_out.items()]
 
     sections = [f"# Gait report: {run_dir.resolve().name}"]
@@ -482,6 +474,27 @@ def build_report(
     if sweep is not None:
         files[SWEEP_FIGURE] = _png(plot_sweep(sweep))
         sections.append(sweep_markdown(sweep))
+    sections.append(_figures_markdown(files, bool(opensim)))
+    files[MARKDOWN] = ("\n\n".join(sections) + "\n").encode()
+    return Report({k: v for k, v in files.items() if v is not None}, not_computed)
+
+
+def _summary_gaps(summary_path: Path, summary: Mapping[str, Any]) -> dict[str, list[str]]:
+    """What the report leaves out for what summary.json lacks: why -> the parts left out."""
+    gaps: dict[str, list[str]] = {}
+    if not summary_path.exists():
+        gaps[f"there is no {summary_path}"] = ["Table I's c_mt", "the energy ledger"]
+    elif "energy" not in summary:
+        gaps[f"{summary_path} has no energy ledger (key energy)"] = ["the energy ledger"]
+    if COST_KEY in summary and summary[COST_KEY] is None:
+        gaps[f"{summary_path} gives none (the walker does not complete its cycles)"] = [
+            "Table I's c_mt"
+        ]
+    return gaps
+
+
+def _figures_markdown(files: Mapping[str, bytes | None], opensim: bool) -> str:
+    """The report's Figures section: the figures made, and the OpenSim files if written."""
     figures = "\n".join(
         f"![{name}]({name})" for name in (*FIGURES, ANIMATION) if files.get(name) is not None
     )
@@ -490,9 +503,7 @@ def build_report(
             f"\n\nOpenSim files (gait2392 coordinate names and signs): [{MOTION}]({MOTION}) "
             f"(coordinates), [{FORCES}]({FORCES}) (ground reaction forces per foot)."
         )
-    sections.append(f"## Figures\n\n{figures}")
-    files[MARKDOWN] = ("\n\n".join(sections) + "\n").encode()
-    return Report({k: v for k, v in files.items() if v is not None}, not_computed)
+    return f"## Figures\n\n{figures}"
 
 
 def write_report(run_dir: str | Path, out: str | Path | None = None) -> tuple[Path, list[str]]:
