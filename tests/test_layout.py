@@ -107,6 +107,21 @@ def test_no_import_cycle():
         visit(node, ())
 
 
+MAX_FUNCTION_LINES = 60  # issue 33: from `def` to its last line, docstring included
+
+
+def test_no_function_is_over_60_lines():
+    too_long = []
+    for path in sorted(SRC.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > MAX_FUNCTION_LINES:
+                    where = f"{path.relative_to(SRC.parent)}:{node.lineno} {node.name}"
+                    too_long.append(f"{where} ({lines} lines)")
+    assert not too_long, f"functions over {MAX_FUNCTION_LINES} lines: {', '.join(too_long)}"
+
+
 def test_parameter_pytree_has_the_table_order():
     names = [f.name for f in params.Params.__dataclass_fields__.values()]
     assert tuple(names) == params.NAMES
