@@ -67,7 +67,7 @@ class _Books:
             return
         doc = {
             "stage": stage,
-            "states": [s.to_numpy(x) for s, x in zip(plan, states)],
+            "states": [s.to_doc(x) for s, x in zip(plan, states)],
             "picks": [pick.to_doc(p) for p in picks],
             "history": self.history,
             "wall_s": self.wall(),
@@ -211,7 +211,7 @@ def _restore(
             len(plan) if doc and doc["stage"] == "done" else names.index(doc["stage"]) if doc else 0
         )
         saved = doc["states"] if doc else []
-        states = [plan[i].from_numpy(saved[i], dim) for i in range(len(saved))]
+        states = [plan[i].from_doc(saved[i], dim) for i in range(len(saved))]
         picks = [pick.from_doc(p) for p in doc.get("picks", [])] if doc else []
     except (KeyError, TypeError, ValueError, IndexError, AttributeError):
         raise RunError(f"checkpoint {run_dir / 'checkpoint.pkl'} is corrupt") from None

@@ -1,10 +1,10 @@
-"""The search's stages behind one protocol: `init`, `step`, `done`, `result`, checkpoint both ways:
-GA stages, discovery (MAP-Elites) stages and the gradient refinement.
+"""The search's stages behind one protocol: `init`, `step`, `done`, `result`, checkpoint both ways
+(`to_doc`, `from_doc`): GA stages, discovery (MAP-Elites) stages and the gradient refinement.
 
 A stage owns its state (a pytree or a small host record), returned from every call and never kept
 in the stage object. `step` advances it by one unit of work (a GA generation, a refinement
-iteration) and returns the history row of that unit. `result` hands the best points on: to the next
-stage as its start, and to the final pick.
+iteration) and returns the history row of that unit (built by `history_row`). `result` hands the
+best points on: to the next stage as its start, and to the final pick.
 """
 
 from __future__ import annotations
@@ -38,8 +38,19 @@ class Stage(Protocol):
     def progress(self, state: Any) -> tuple[int, int]: ...
     def result(self, state: Any, k: int) -> list[Candidate]: ...
     def summary(self, state: Any) -> dict: ...
-    def to_numpy(self, state: Any) -> Any: ...
-    def from_numpy(self, doc: Any, dim: int) -> Any: ...
+    def to_doc(self, state: Any) -> Any: ...
+    def from_doc(self, doc: Any, dim: int) -> Any: ...
+
+
+def history_row(stage: str, iteration: int, rollouts: int, evaluations: int, **values: Any) -> dict:
+    """A step's history row: the fields every stage gives around the stage's own `values`."""
+    return {
+        "stage": stage,
+        "iteration": iteration,
+        **values,
+        "rollouts": rollouts,
+        "evaluations": evaluations,
+    }
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,16 +91,17 @@ class GAStage:
         """One generation; its history row."""
         state, info = ga.generation(state, objective.evaluate)
         state = jax.block_until_ready(state)
-        row = {
-            "stage": self.name,
-            "iteration": int(state.generation),
-            "best_cost": float(info["best_cost"]),
-            "median_cost": float(info["median_cost"]),
-            "frac_walked": float(info["frac_walked"]),
-            "cost": float(info["generation_best_cost"]),
-            "rollouts": self.cfg.ga.population,
-            "evaluations": self.cfg.ga.population,
-        }
+        population = self.cfg.ga.population
+        row = history_row(
+            self.name,
+            int(state.generation),
+            population,
+            population,
+            best_cost=float(info["best_cost"]),
+            median_cost=float(info["median_cost"]),
+            frac_walked=float(info["frac_walked"]),
+            cost=float(info["generation_best_cost"]),
+        )
         return state, row
 
     def done(self, state: ga.GAState) -> bool:
@@ -115,10 +127,10 @@ class GAStage:
             "timestep_s": float(self.cfg.simulation.timestep_s),
         }
 
-    def to_numpy(self, state: ga.GAState) -> list[np.ndarray]:
+    def to_doc(self, state: ga.GAState) -> list[np.ndarray]:
         return ga.to_numpy(state)
 
-    def from_numpy(self, doc: list[np.ndarray], dim: int) -> ga.GAState:
+    def from_doc(self, doc: list[np.ndarray], dim: int) -> ga.GAState:
         return ga.from_numpy(doc, dim, self.cfg.ga)
 
 
@@ -156,8 +168,7 @@ class DiscoveryStage:
     ) -> tuple[discovery.DiscoveryState, dict]:
         state, row = discovery.generation(objective, self.cfg, state)
         batch = self.cfg.discovery.batch
-        row = {"stage": self.name, "iteration": state.generation, **row}
-        return state, {**row, "rollouts": batch, "evaluations": batch}
+        return state, history_row(self.name, state.generation, batch, batch, **row)
 
     def done(self, state: discovery.DiscoveryState) -> bool:
         return state.generation >= self.cfg.discovery.generations
@@ -180,10 +191,10 @@ class DiscoveryStage:
             "timestep_s": float(self.cfg.simulation.timestep_s),
         }
 
-    def to_numpy(self, state: discovery.DiscoveryState) -> dict:
+    def to_doc(self, state: discovery.DiscoveryState) -> dict:
         return discovery.to_doc(state)
 
-    def from_numpy(self, doc: dict, dim: int) -> discovery.DiscoveryState:
+    def from_doc(self, doc: dict, dim: int) -> discovery.DiscoveryState:
         return discovery.from_doc(doc, self.cfg, dim)
 
 
@@ -239,18 +250,18 @@ class RefineStage:
             rollouts, evaluations = 2 * rollouts, 2
         current, info = refine.refine_step(objective, current, r)
         current = jax.block_until_ready(current)
-        row = {
-            "stage": f"{self.name}-{state.index + 1}",
-            "iteration": int(current.iteration),
-            "best_cost": float(current.cost),
-            "frac_walked": float(current.walked),
-            "cost": float(info["candidate_cost"]),
-            "followed_value": float(info["value"]),
-            "grad_norm": float(info["grad_norm"]),
-            "accepted": bool(info["accepted"]),
-            "rollouts": rollouts,
-            "evaluations": evaluations,
-        }
+        row = history_row(
+            f"{self.name}-{state.index + 1}",
+            int(current.iteration),
+            rollouts,
+            evaluations,
+            best_cost=float(current.cost),
+            frac_walked=float(current.walked),
+            cost=float(info["candidate_cost"]),
+            followed_value=float(info["value"]),
+            grad_norm=float(info["grad_norm"]),
+            accepted=bool(info["accepted"]),
+        )
         if int(current.iteration) < r.iterations and not bool(current.done):
             return dataclasses.replace(state, current=current), row
         finished = {
@@ -283,7 +294,7 @@ class RefineStage:
             "best_cost": min((r["cost"] for r in state.results), default=None),
         }
 
-    def to_numpy(self, state: RefineProgress) -> dict:
+    def to_doc(self, state: RefineProgress) -> dict:
         return {
             "starts": state.starts,
             "index": state.index,
@@ -291,7 +302,7 @@ class RefineStage:
             "results": list(state.results),
         }
 
-    def from_numpy(self, doc: dict, dim: int) -> RefineProgress:
+    def from_doc(self, doc: dict, dim: int) -> RefineProgress:
         current = doc["current"]
         return RefineProgress(
             starts=np.asarray(doc["starts"], np.float32).reshape(-1, dim),
