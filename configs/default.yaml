@@ -32,11 +32,10 @@ stages:
       speed_range_m_s: null
     discovery:
       batch: 256
-      generations: 15
+      generations: 10
       starts: 256
       init_std: 0.02
       iso_std: 0.01
-      walker_share: 0.75        # 10-cycle walkers are few in its first population
   - name: walk                # human speed, around the 10-cycle map's 16 best cells, still at 1 ms
     simulation:
       timestep_s: 0.001
