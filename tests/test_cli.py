@@ -12,10 +12,16 @@ from pathlib import Path
 
 import pytest
 
-from walkopt import body, cli, evaluate, report, search
+from walkopt import body, cli, evaluate, report, search, sweep
 
 ROOT = Path(__file__).resolve().parents[1]
-ENTRY_POINTS = {"search": search, "evaluate": evaluate, "report": report, "body": body}
+ENTRY_POINTS = {
+    "search": search,
+    "evaluate": evaluate,
+    "report": report,
+    "sweep": sweep,
+    "body": body,
+}
 VERSION = importlib.metadata.version("walkopt")
 
 
