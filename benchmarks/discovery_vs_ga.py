@@ -19,6 +19,7 @@ among those at human speed (1.1-1.4 m/s).
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import time
 from pathlib import Path
@@ -40,8 +41,11 @@ def archive_points(cfg, seed: int, maps: str | None) -> tuple[np.ndarray, float]
     """The archive arm's cells (normalized) and its wall seconds (0 when read from a map.csv)."""
     if maps:
         path = Path(maps.format(seed=seed))
-        cells = [int(line.split(",")[0]) for line in path.read_text().splitlines()[1:]]
-        x = [params.to_normalized(params.from_map(path, c)) for c in cells[:HANDED_ON]]
+        with path.open(newline="") as f:
+            rows = list(csv.DictReader(f))[:HANDED_ON]
+        x = [
+            params.to_normalized(params.from_map_row(r, f"{path}: cell {r['cell']}")) for r in rows
+        ]
         return np.asarray(x, np.float32), 0.0
     d = cfg.discovery.model_copy(update={"seed": seed})
     cfg = cfg.model_copy(update={"discovery": d})

@@ -25,6 +25,7 @@ import csv
 import dataclasses
 import json
 import math
+from collections.abc import Mapping
 from pathlib import Path
 
 import jax.numpy as jnp
@@ -359,13 +360,19 @@ def from_map(path: str | Path, cell: int) -> np.ndarray:
         raise ParamsError(f"cannot read {where}: {getattr(e, 'strerror', None) or e}") from None
     if row is None:
         raise ParamsError(f"{where} has no cell {cell}")
+    return from_map_row(row, f"{where}: cell {cell}")
+
+
+def from_map_row(row: Mapping[str, str | None], where: str) -> np.ndarray:
+    """The physical parameters of a map.csv row already read (its named columns); `where` names
+    the row in errors."""
     doc = _Object()
     for name in NAMES:
         try:
             doc[name] = float(row[name])
         except (KeyError, TypeError, ValueError):
-            raise ParamsError(f"{where}: cell {cell} has no number in column {name!r}") from None
-    return from_doc(doc, f"{where}: cell {cell}")
+            raise ParamsError(f"{where} has no number in column {name!r}") from None
+    return from_doc(doc, where)
 
 
 def from_doc(doc: _Object, where: str) -> np.ndarray:
