@@ -209,3 +209,56 @@ def test_devices_count_sets_host_devices_before_jax_starts(tmp_path):
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert (summary["devices"], summary["processes"]) == (2, 1)
+
+
+DELAYED_COLLECTIVE = """
+import os, sys, time
+from walkopt.search import set_device_flags
+set_device_flags(2)
+print("FLAGS", os.environ["XLA_FLAGS"])
+import jax, jax.numpy as jnp, numpy as np
+from jax.sharding import Mesh, PartitionSpec as P
+
+def late(i):
+    time.sleep(float(sys.argv[1]) if int(i) == 1 else 0.0)
+    return np.float32(i)
+
+def f(x):
+    i = jax.lax.axis_index("d")
+    y = jax.pure_callback(late, jax.ShapeDtypeStruct((), jnp.float32), i)
+    return jax.lax.all_to_all(x + y, "d", 0, 0, tiled=True)
+
+mesh = Mesh(np.array(jax.devices()), ("d",))
+g = jax.jit(jax.shard_map(f, mesh=mesh, in_specs=P("d"), out_specs=P("d")))
+print("OUT", np.asarray(g(jnp.arange(4.0))).tolist())
+"""
+
+
+def delayed_collective(delay_s: float, xla_flags: str | None) -> subprocess.CompletedProcess:
+    """Run an all-to-all over 2 host devices, one of them `delay_s` late, under `xla_flags`."""
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    if xla_flags is not None:
+        env["XLA_FLAGS"] = xla_flags
+    return subprocess.run(
+        [sys.executable, "-c", DELAYED_COLLECTIVE, str(delay_s)],
+        check=False, env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+
+
+def test_host_device_flags_keep_collectives_waiting_and_the_users_device_count():
+    proc = delayed_collective(0.0, None)
+    assert proc.returncode == 0, proc.stderr
+    assert "--xla_force_host_platform_device_count=2" in proc.stdout
+    assert "--xla_cpu_collective_call_terminate_timeout_seconds=86400" in proc.stdout
+    assert "OUT [0.0, 3.0, 1.0, 4.0]" in proc.stdout  # rows 2, 3 get device 1's +1
+    proc = delayed_collective(0.0, "--xla_force_host_platform_device_count=1")  # the user's
+    assert proc.returncode == 0, proc.stderr
+    assert "count=2" not in proc.stdout and "OUT [0.0, 1.0, 2.0, 3.0]" in proc.stdout
+
+
+@pytest.mark.slow
+def test_a_device_a_minute_late_to_a_collective_does_not_abort_the_search():
+    # XLA's own limits (warned at 20 s, aborted 40 s later) kill this process; the flags do not
+    proc = delayed_collective(70.0, "--xla_force_host_platform_device_count=2")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "OUT [0.0, 3.0, 1.0, 4.0]" in proc.stdout

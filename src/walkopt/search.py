@@ -54,13 +54,25 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+# XLA aborts the process when the host devices' threads meet a collective more than a minute
+# apart (warned at 20 s, killed 40 s later), which a machine busy with other work causes: a
+# search waits for its slowest device instead.
+COLLECTIVE_WAIT_S = {
+    "xla_cpu_collective_call_warn_stuck_timeout_seconds": 600,
+    "xla_cpu_collective_call_terminate_timeout_seconds": 24 * 3600,
+}
+
+
 def set_device_flags(count: int) -> None:
-    """Ask XLA for `count` host CPU devices (0: one per core); only before jax is imported."""
+    """Ask XLA for `count` host CPU devices (0: one per core), whose collectives wait for each
+    other however busy the machine (`COLLECTIVE_WAIT_S`); only before jax is imported."""
     flags = os.environ.get("XLA_FLAGS", "")
-    if "jax" in sys.modules or "xla_force_host_platform_device_count" in flags:
+    if "jax" in sys.modules:
         return
-    n = count or os.cpu_count() or 1
-    os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
+    extra = [f"--{k}={v}" for k, v in COLLECTIVE_WAIT_S.items() if k not in flags]
+    if "xla_force_host_platform_device_count" not in flags:
+        extra.insert(0, f"--xla_force_host_platform_device_count={count or os.cpu_count() or 1}")
+    os.environ["XLA_FLAGS"] = " ".join([flags, *extra]).strip()
 
 
 def cache_dir() -> Path:
