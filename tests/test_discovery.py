@@ -157,7 +157,7 @@ def test_a_discovery_run_resumes_to_the_identical_archive(tmp_path):
     rows = [list(csv.reader((d / "map.csv").open())) for d in (straight, stopped)]
     assert rows[0] == rows[1] and len(rows[0]) == 26  # header and 25 cells, bit for bit
     history = [list(csv.DictReader((d / "history.csv").open())) for d in (straight, stopped)]
-    drop = ("rollouts_per_s", "wall_s")
+    drop = ("rollouts_per_s", "sim_s_per_s", "wall_s")
     assert [{k: v for k, v in r.items() if k not in drop} for r in history[0]] == [
         {k: v for k, v in r.items() if k not in drop} for r in history[1]
     ]

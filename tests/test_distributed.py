@@ -110,7 +110,7 @@ def test_two_processes_evaluate_a_sharded_population(tmp_path):
 def history(path: Path) -> list[dict]:
     with open(path / "history.csv") as f:
         return [
-            {k: v for k, v in row.items() if k not in ("rollouts_per_s", "wall_s")}
+            {k: v for k, v in row.items() if k not in ("rollouts_per_s", "sim_s_per_s", "wall_s")}
             for row in csv.DictReader(f)
         ]
 

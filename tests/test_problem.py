@@ -170,6 +170,25 @@ def test_worse_takes_each_candidates_higher_cost_run():
     np.testing.assert_array_equal(w["e"], [[1, 1], [0, 0], [0, 0]])
 
 
+def test_a_candidates_counts_are_its_rollouts_and_the_seconds_they_simulated():
+    """`worst_case` counts each candidate's K rollouts and the seconds they simulated: a faller's
+    rollout stops at its fall, so fallers cost less than the time limit."""
+    s = sim.build(sim.SimConfig(time_limit=1.0))
+    runner = batch.BatchRunner(s, chunk_steps=500, min_bucket=2)
+    p, factors = _spread(3), np.array([0.95, 1.0], np.float32)
+    m = batch.worst_case(runner, p, factors)
+    _, each = runner.run(np.repeat(p, 2, 0), speed=np.tile(factors, 3))
+    np.testing.assert_array_equal(m["rollouts"], [2, 2, 2])
+    ends = np.where(each["fell"], each["fall_time_s"], 1.0).reshape(3, 2)  # fall or time limit
+    np.testing.assert_allclose(m["simulated_s"], ends.sum(-1), atol=4 * s.cfg.dt)
+    fell = each["fell"].reshape(3, 2).any(-1)
+    assert fell.any() and np.all(m["simulated_s"][fell] < 2.0 - 0.1)
+    both = batch.worse(m, m)  # two runs of one candidate: the counts add up
+    np.testing.assert_array_equal(both["rollouts"], [4, 4, 4])
+    np.testing.assert_allclose(both["simulated_s"], 2 * m["simulated_s"])
+    np.testing.assert_array_equal(both["cost"], m["cost"])
+
+
 def test_keep_latest_runs_once_per_new_array_and_keeps_only_the_latest():
     calls = []
     kept = objective.keep_latest(lambda a: calls.append(a.copy()) or float(a.sum()))
@@ -220,6 +239,7 @@ def test_the_pick_scores_checks_and_describes_a_walker_from_one_run(monkeypatch)
     scored = {k: np.asarray(v)[0] for k, v in obj.evaluate(x[None]).items()}
     described = obj.describe(x)
     assert len(runs) == 1
+    assert scored["rollouts"] == 2 and "rollouts" not in described  # counts are not results
     for k in ("cost", "distance_m", "steps", "positive_work_J"):
         assert described[k] == pytest.approx(float(scored[k]), rel=1e-6), k
     obj.evaluate(np.stack([x, x]))  # a population is always run

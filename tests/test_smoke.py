@@ -33,6 +33,9 @@ def test_smoke_config_runs_end_to_end(tmp_path, capsys):
     assert [r["stage"] for r in rows[:3]] == ["discover", "discover", "speed"]
     assert all(int(r["cells"]) >= 1 for r in rows[:2])
     assert all(r["stage"].startswith("refine") for r in rows[3:]) and len(rows) == 5
+    # the search stages report the seconds their rollouts simulated per wall second
+    assert all(float(r["sim_s_per_s"]) > 0 for r in rows[:3])
+    assert all(r["sim_s_per_s"] == "" for r in rows[3:])
     assert [s["stage"] for s in summary["stages"]] == ["discover", "speed", "refine"]
     cells = list(csv.DictReader((out / "map.csv").open()))
     assert len(cells) == summary["stages"][0]["cells"] >= 1

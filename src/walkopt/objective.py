@@ -15,6 +15,15 @@ from pathlib import Path
 import jax
 import numpy as np
 
+# per-candidate metrics an `evaluate` may add to its `cost` and `walked`: what scoring the candidate
+# took (its rollouts, and the seconds they simulated), not what it found
+COUNTS = ("rollouts", "simulated_s")
+
+
+def counts(metrics: dict) -> dict[str, float]:
+    """The population's totals of the `COUNTS` its metrics report."""
+    return {k: float(np.sum(np.asarray(metrics[k]))) for k in COUNTS if k in metrics}
+
 
 @dataclasses.dataclass(frozen=True)
 class Objective:
@@ -23,7 +32,7 @@ class Objective:
     name: str
     dim: int
     x0: np.ndarray
-    evaluate: Callable[[jax.Array], dict[str, jax.Array]]
+    evaluate: Callable[[jax.Array], dict[str, jax.Array]]  # x [P, dim] -> cost, walked, ...
     smooth_cost: Callable[[jax.Array], jax.Array]
     describe: Callable[..., dict] | None = None  # (x) -> its metrics; walking: (x, traced=True)
     trace: Callable[[np.ndarray], dict[str, np.ndarray]] | None = None

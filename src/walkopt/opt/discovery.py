@@ -18,7 +18,7 @@ import numpy as np
 
 from walkopt.config import Config
 from walkopt.opt import archive
-from walkopt.opt.objective import Objective, sanitize
+from walkopt.opt.objective import Objective, counts, sanitize
 from walkopt.opt.pick import Candidate
 
 Metrics = dict[str, np.ndarray]
@@ -47,9 +47,10 @@ def grid(cfg: Config) -> archive.Grid:
     return archive.Grid(tuple(d.lower), tuple(d.upper), tuple(d.bins))
 
 
-def _score(objective: Objective, x: np.ndarray, cfg: Config) -> tuple[np.ndarray, ...]:
-    """Cost, descriptors [P, 2], walked and c_mt (NaN for a faller or a test problem)."""
-    m = {k: np.asarray(v) for k, v in objective.evaluate(x).items()}
+def _score(m: dict, x: np.ndarray, cfg: Config) -> tuple[np.ndarray, ...]:
+    """Cost, descriptors [P, 2], walked and c_mt (NaN for a faller or a test problem) of the
+    candidates x from their metrics m."""
+    m = {k: np.asarray(v) for k, v in m.items()}
     cost = np.asarray(sanitize(m["cost"]), np.float64)
     desc = np.stack([DESCRIPTORS[name](x, m) for name in cfg.discovery.descriptors], axis=1)
     walked = np.asarray(m["walked"], bool) & np.isfinite(m["cost"])
@@ -75,7 +76,7 @@ def init(objective: Objective, cfg: Config, centers: np.ndarray) -> DiscoverySta
     x = np.clip(centers[np.arange(d.batch) % len(centers)] + noise, 0.0, 1.0).astype(np.float32)
     x[: len(centers)] = centers
     state = DiscoveryState(archive.empty(grid(cfg), objective.dim, 2), 0)
-    return _insert(state, cfg, x, _score(objective, x, cfg), 0)[0]
+    return _insert(state, cfg, x, _score(objective.evaluate(x), x, cfg), 0)[0]
 
 
 def generation(
@@ -86,7 +87,8 @@ def generation(
     gen = state.generation + 1
     rng = np.random.default_rng([d.seed, gen])
     x = archive.ask(rng, state.archive, d.batch, d.iso_std, d.line_std, d.walker_share)
-    scored = _score(objective, x, cfg)
+    m = objective.evaluate(x)
+    scored = _score(m, x, cfg)
     state, changed = _insert(state, cfg, x, scored, gen)
     cost, _, walked, _ = scored
     a = state.archive
@@ -98,6 +100,7 @@ def generation(
         "cells": int(a.filled.size),
         "walker_cells": int(a.walked.sum()),
         "improved_cells": changed,
+        **counts(m),
     }
     return state, row
 

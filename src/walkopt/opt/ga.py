@@ -36,7 +36,7 @@ from flax import struct
 
 from walkopt.config import GA
 from walkopt.opt.checkpoint import state_from_numpy, state_to_numpy
-from walkopt.opt.objective import Objective, sanitize
+from walkopt.opt.objective import Objective, counts, sanitize
 from walkopt.opt.sharding import constrain_population, place_replicated, replicate
 
 Evaluate = Callable[[jax.Array], dict[str, jax.Array]]
@@ -223,7 +223,8 @@ def generation(state: GAState, evaluate: Evaluate) -> tuple[GAState, dict[str, j
     """
     x, state = _ask(state)
     metrics = evaluate(x)
-    return _tell(state, x, jnp.asarray(metrics["cost"]), jnp.asarray(metrics["walked"]))
+    state, info = _tell(state, x, jnp.asarray(metrics["cost"]), jnp.asarray(metrics["walked"]))
+    return state, info | counts(metrics)
 
 
 def evolve(

@@ -45,6 +45,7 @@ HISTORY_COLUMNS = (
     "walker_cells",
     "improved_cells",
     "rollouts_per_s",
+    "sim_s_per_s",
     "wall_s",
 )
 

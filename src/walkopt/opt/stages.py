@@ -95,8 +95,9 @@ class GAStage:
         row = history_row(
             self.name,
             int(state.generation),
+            round(info.get("rollouts", population)),
             population,
-            population,
+            **({"simulated_s": info["simulated_s"]} if "simulated_s" in info else {}),
             best_cost=float(info["best_cost"]),
             median_cost=float(info["median_cost"]),
             frac_walked=float(info["frac_walked"]),
@@ -168,7 +169,8 @@ class DiscoveryStage:
     ) -> tuple[discovery.DiscoveryState, dict]:
         state, row = discovery.generation(objective, self.cfg, state)
         batch = self.cfg.discovery.batch
-        return state, history_row(self.name, state.generation, batch, batch, **row)
+        rollouts = round(row.pop("rollouts", batch))
+        return state, history_row(self.name, state.generation, rollouts, batch, **row)
 
     def done(self, state: discovery.DiscoveryState) -> bool:
         return state.generation >= self.cfg.discovery.generations

@@ -24,6 +24,7 @@ from walkopt.model import cost as cost_mod
 from walkopt.model import sim, start
 from walkopt.model.params import Params
 from walkopt.model.state import SimConfig, Simulator, State
+from walkopt.objective import COUNTS
 from walkopt.walking.metrics import metrics
 from walkopt.walking.settings import bands, sim_config
 
@@ -154,20 +155,26 @@ def worst_case(
     on_chunk: Callable[[int, int], None] | None = None,
 ) -> dict[str, np.ndarray]:
     """Metrics of each candidate p [P, 19] from its worst (highest-cost) start of `factors` [K]
-    (all P x K rollouts in one batch)."""
+    (all P x K rollouts in one batch), with its `rollouts` (K) and `simulated_s`, the seconds its
+    rollouts simulated until each fell or finished its last chunk."""
     p = np.asarray(p, np.float32)
     n, k = p.shape[0], len(factors)
-    _, m = runner.run(np.repeat(p, k, 0), speed=np.tile(factors, n), on_chunk=on_chunk)
+    st, m = runner.run(np.repeat(p, k, 0), speed=np.tile(factors, n), on_chunk=on_chunk)
     worst = np.arange(n) * k + m["cost"].reshape(n, k).argmax(-1)
-    return {key: v[worst] for key, v in m.items()}
+    out = {key: v[worst] for key, v in m.items()}
+    out["rollouts"] = np.full(n, k, np.int64)
+    out["simulated_s"] = np.asarray(st.data.time, np.float64)[: n * k].reshape(n, k).sum(-1)
+    return out
 
 
 def worse(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Per candidate, the metrics of whichever of two runs has the higher cost (a on ties)."""
+    """Per candidate, the metrics of whichever of two runs has the higher cost (a on ties); the
+    `COUNTS` of both together."""
     take_b = b["cost"] > a["cost"]
-    return {
+    out = {
         k: np.where(take_b.reshape(-1, *([1] * (np.ndim(v) - 1))), b[k], v) for k, v in a.items()
     }
+    return out | {k: a[k] + b[k] for k in COUNTS if k in a and k in b}
 
 
 @jax.jit

@@ -28,7 +28,7 @@ from walkopt.model import trace as trace_format
 from walkopt.model.params import Params
 from walkopt.model.state import Simulator, State
 from walkopt.model.trace import TraceError
-from walkopt.objective import Objective
+from walkopt.objective import COUNTS, Objective
 from walkopt.walking import half_step
 from walkopt.walking.batch import (
     BatchRunner,
@@ -176,7 +176,11 @@ class Walking:
         start's trace gives (its fall, and speed, stride and step over the steady cycles)."""
         m = self.from_worst_start(params.to_physical(np.clip(x, 0.0, 1.0))[None])
         first = {k: v[0] for k, v in m.items()}
-        out = {k: io.jsonable(v) for k, v in first.items() if not k.startswith(ENERGY)}
+        out = {
+            k: io.jsonable(v)
+            for k, v in first.items()
+            if not k.startswith(ENERGY) and k not in COUNTS
+        }
         out["energy"] = energy_table(first)
         out["mechanical_cost_of_transport"] = out["cost_of_transport"] if out["walked"] else None
         if not traced:
