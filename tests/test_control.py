@@ -1,5 +1,6 @@
 """State machines fed synthetic gait signals; reflex and PD laws at hand-computed points."""
 
+import dataclasses
 import math
 
 import jax
@@ -9,9 +10,12 @@ import pytest
 from sequences import visits
 
 from walkopt.model import control, params, reference
+from walkopt.model.simconfig import SimConfig
+from walkopt.model.vocab import GRAVITY
 
 BW = 800.0
 DT = 0.001
+CFG = SimConfig(mass=BW / GRAVITY, dt=DT)  # its bw is BW
 
 
 def _percent(n_cycles: int = 2, period: float = 1.1) -> np.ndarray:
@@ -47,13 +51,13 @@ def _late_swing(knee_vel: float) -> control.GaitState:
 def _run(hip_switch_on_hs: bool = False, cycles: tuple | None = None):
     """FSM states, events and clutch engagements [T, ...] fed `cycles` (default synthetic)."""
     load, knee, knee_vel = _synthetic_cycles() if cycles is None else cycles
-    cc = control.ControlConstants(hip_switch_on_hs=hip_switch_on_hs)
+    cfg = dataclasses.replace(CFG, hip_switch_on_hs=hip_switch_on_hs)
     g = _late_swing(knee_vel[0])
 
     def step(g, signals):
         ld, kn, kv = signals
         ev = control.detect_events(g, ld[None], kn[None], kv[None], BW)
-        g, before, _ = control.update_fsm(g, ev, ld[None], kv[None], DT, cc, BW)
+        g, before, _ = control.update_fsm(cfg, g, ev, ld[None], kv[None])
         return g, (g.fsm[0], ev[0], control.clutch_engage(before, g.fsm)[0])
 
     signals = (jnp.asarray(load), jnp.asarray(knee), jnp.asarray(knee_vel))
@@ -86,9 +90,8 @@ def test_max_stance_flexion_waits_for_foot_flat():
         fsm=jnp.array([[2, 4, 2]]), stance=jnp.array([True]), flat=jnp.array([True]),
         stance_time=jnp.array([0.5]), unloaded_time=jnp.array([0.02]),
     )  # fmt: skip
-    cc = control.ControlConstants()
     ev = control.detect_events(g, jnp.zeros((1, 2)), jnp.array([0.2]), jnp.array([-1.0]), BW)
-    new, before, _ = control.update_fsm(g, ev, jnp.zeros((1, 2)), jnp.array([-1.0]), DT, cc, BW)
+    new, before, _ = control.update_fsm(CFG, g, ev, jnp.zeros((1, 2)), jnp.array([-1.0]))
     assert bool(ev[0, 0]) and int(new.fsm[0, 1]) == 2
     engage = np.asarray(control.clutch_engage(before, new.fsm))[0]
     assert engage[0] and not engage[4]  # KHA engages at toe off, AKP does not

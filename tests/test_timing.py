@@ -7,7 +7,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_control import BW, DT, _late_swing, _synthetic_cycles
+from test_control import BW, CFG, DT, _late_swing, _synthetic_cycles
 
 from walkopt import config
 from walkopt.model import control, params, sim, tangent, timing
@@ -56,7 +56,6 @@ def _carriers(theta: jax.Array, n_cycles: int = 2) -> tuple[jax.Array, jax.Array
         shifted(knee),
         shifted(knee_vel),
     )
-    cc = control.ControlConstants()
     g0 = _late_swing(knee_vel[0])
     ts0 = timing.init(jnp.full((1, 2), 0.0), jnp.asarray(knee[:1]))
 
@@ -65,7 +64,7 @@ def _carriers(theta: jax.Array, n_cycles: int = 2) -> tuple[jax.Array, jax.Array
         ld, kn, kv = (x[None] for x in sig)
         ev = control.detect_events(g, ld, kn, kv, BW)
         ts, ph = timing.event_phases(ts, g, ld, kn, kv, BW)
-        g, _, sw = control.update_fsm(g, ev, ld, kv, DT, cc, BW, ph)
+        g, _, sw = control.update_fsm(CFG, g, ev, ld, kv, ph)
         return (g, ts), (g.fsm[0], ev[0], sw.entered[0])
 
     _, out = jax.lax.scan(step, (g0, ts0), signals)

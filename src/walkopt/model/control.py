@@ -50,6 +50,7 @@ from flax import struct
 
 from walkopt.model.muscle import S_MIN
 from walkopt.model.params import Params
+from walkopt.model.simconfig import SimConfig
 from walkopt.model.tangent import with_tangent
 from walkopt.model.vocab import EVENTS
 
@@ -72,9 +73,6 @@ class ControlConstants:
         20.0  # N*m/rad, low-gain swing ankle PD (hand choice: ~1/40 of stance stiffness)
     )
     kd_ankle: float = 1.0  # N*m*s/rad, swing ankle PD (damping ratio ~0.8 with the foot's inertia)
-    hip_switch_on_hs: bool = (
-        False  # hip 1 -> 2 at HS instead of MAXEXT (paper's Discussion variant)
-    )
 
 
 @struct.dataclass
@@ -144,13 +142,11 @@ class Switching:
 
 
 def update_fsm(
+    cfg: SimConfig,
     g: GaitState,
     ev: jnp.ndarray,
     load: jnp.ndarray,
     knee_vel: jnp.ndarray,
-    dt: float,
-    cc: ControlConstants,
-    bw: float,
     phases: jnp.ndarray | None = None,
 ) -> tuple[GaitState, jnp.ndarray, Switching | None]:
     """Apply the transitions of the module docstring; returns the new state, the FSM [2, 3] before
@@ -175,7 +171,7 @@ def update_fsm(
             state, carried = _go(state, src, dst, tuple(on[e] for e in names), phs, carried)
         return state, carried
 
-    hip_on = ("HS",) if cc.hip_switch_on_hs else ("HS", "MAXEXT")
+    hip_on = ("HS",) if cfg.hip_switch_on_hs else ("HS", "MAXEXT")
     a, ca = fsm(g.fsm[..., 0], (3, 1, ("HS",)), (1, 2, ("FF",)), (2, 3, ("TO",)))
     k, ck = fsm(
         g.fsm[..., 1],
@@ -197,9 +193,9 @@ def update_fsm(
         fsm=jnp.stack([a, k, h], axis=-1),
         stance=stance,
         flat=stance & (g.flat | ff),
-        stance_time=jnp.where(stance & ~hs, g.stance_time + dt, 0.0),
+        stance_time=jnp.where(stance & ~hs, g.stance_time + cfg.dt, 0.0),
         knee_vel=knee_vel,
-        unloaded_time=jnp.where(load.sum(-1) < OFF_LOAD * bw, g.unloaded_time + dt, 0.0),
+        unloaded_time=jnp.where(load.sum(-1) < OFF_LOAD * cfg.bw, g.unloaded_time + cfg.dt, 0.0),
     )
     return new, g.fsm, switching
 

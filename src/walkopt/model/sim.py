@@ -60,7 +60,7 @@ def build(cfg: SimConfig | None = None) -> Simulator:
         geo=geo,
         gp=contact.ground_params(cfg.mass),
         lim=contact.JointLimits(),
-        cc=control.ControlConstants(hip_switch_on_hs=cfg.hip_switch_on_hs),
+        cc=control.ControlConstants(),
         q0=q0,
         qd0=qd0,
     )
@@ -170,7 +170,7 @@ def gait(sim: Simulator, x: Step) -> Step:
     ts, ph = s.timing, None
     if sim.cfg.event_timing:
         ts, ph = timing.event_phases(ts, s.gait, load, k.q[:, 1], k.qd[:, 1], sim.bw)
-    g, before, sw = control.update_fsm(s.gait, ev, load, k.qd[:, 1], sim.cfg.dt, sim.cc, sim.bw, ph)
+    g, before, sw = control.update_fsm(sim.cfg, s.gait, ev, load, k.qd[:, 1], ph)
     return x.replace(
         s=s.replace(gait=g, timing=ts),
         events=ev,

@@ -1,7 +1,7 @@
 """The simulation's types: static config, the built model, the rollout state and its metrics.
 
-`SimConfig` and `Simulator` are static (hashable, closed over by jit); `State` and `Metrics` are
-frozen pytrees carried by the scan and changed with `.replace`.
+`SimConfig` (`model.simconfig`) and `Simulator` are static (hashable, closed over by jit);
+`State` and `Metrics` are frozen pytrees carried by the scan and changed with `.replace`.
 """
 
 from __future__ import annotations
@@ -13,29 +13,10 @@ import mujoco
 import numpy as np
 from flax import struct
 
-from walkopt.model import body, clutch, contact, control, ledger, muscle, timing
+from walkopt.model import body, clutch, contact, control, ledger, timing
 from walkopt.model.body import mjx
 from walkopt.model.kinematics import Geometry
-from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS, GRAVITY
-
-
-@dataclasses.dataclass(frozen=True)
-class SimConfig:
-    """Static simulation settings (hashable)."""
-
-    height: float = DEFAULT_HEIGHT  # m
-    mass: float = DEFAULT_MASS  # kg
-    dt: float = DEFAULT_DT  # s
-    gait_cycles: int = 10
-    time_limit: float = 20.0  # s
-    hip_switch_on_hs: bool = False
-    fibre_iterations: int = muscle.FIBRE_ITERATIONS  # Newton steps of the fibre's backward Euler
-    event_timing: bool = False  # carry the events' timing into derivatives (`model.timing`)
-
-    @property
-    def n_steps(self) -> int:
-        """Number of steps of a full rollout."""
-        return round(self.time_limit / self.dt)
+from walkopt.model.simconfig import SimConfig
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -59,7 +40,7 @@ class Simulator:
     @property
     def bw(self) -> float:
         """Body weight (N)."""
-        return self.cfg.mass * GRAVITY
+        return self.cfg.bw
 
     @property
     def total_mass(self) -> float:
