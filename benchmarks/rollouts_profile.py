@@ -29,7 +29,7 @@ def bench_stages(s: Any, p: Any, population: int, n_steps: int, repeats: int) ->
     import jax.numpy as jnp
     import numpy as np
 
-    from walkopt.model import params, sim, start
+    from walkopt.model import muscle, params, sim, start
     from walkopt.opt.sharding import population_sharding
     from walkopt.walking.batch import max_batch
 
@@ -54,7 +54,12 @@ def bench_stages(s: Any, p: Any, population: int, n_steps: int, repeats: int) ->
     out = attribute(durations, hlo_scopes(compiled.as_text(), names), names, n_steps, devices,
                     step_s * 1e6)  # fmt: skip
     states = jax.jit(jax.vmap(lambda q: start.init(s, params.Params.from_vector(q))))(batch)
-    one_step = jax.vmap(lambda st, q: sim.step(s, st, params.Params.from_vector(q))[0])
+
+    def one_step(st: Any, q: Any) -> Any:
+        pq = params.Params.from_vector(q)
+        return sim.step(s, st, pq, muscle.mtu_constants(pq))[0]
+
+    one_step = jax.vmap(one_step)
     return {
         "population": population,
         "batch": size,

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from walkopt.model import contact, kinematics, params, sim, start
+from walkopt.model import contact, kinematics, muscle, params, sim, start
 
 GP = contact.ground_params(80.0)
 BW = 80.0 * contact.G
@@ -114,8 +114,10 @@ def _drop(dt: float, seconds: float, kp: float = 3000.0, kd: float = 60.0, heigh
     st = st.replace(data=st.data.replace(qpos=qpos, qvel=jnp.zeros(9)))
     st = st.replace(ground=contact.init_contact(kinematics.site_positions(s.geo, qpos)[:, 0]))
 
+    mtu = muscle.mtu_constants(p)
+
     def body(c, _):
-        x = sim.ground(s, sim.sense(s, sim.Step(s0=c, s=c, p=p)))
+        x = sim.ground(s, sim.sense(s, sim.Step(s0=c, s=c, p=p, mtu=mtu)))
         tau = -kp * (x.k.q - ref) - kd * x.k.qd
         z, z2, z6 = jnp.zeros((2, 3)), jnp.zeros(2), jnp.zeros((2, 6))
         a = sim.Actuation(

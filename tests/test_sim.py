@@ -119,8 +119,10 @@ def test_isometric_soleus_with_engaged_clutch_returns_what_it_stores():
     lengths0 = clutch.unit_lengths(q2[0], l_ce[:, 0])
     cl = clutch.init_state(lengths0, jnp.array([[0, 0, 0, 0, 1, 0]] * 2, bool))
 
+    c = muscle.mtu_constants(Params.from_vector(p))
+
     def torques(qq):
-        f_se, _, f_cl = muscle.tendon_forces(l_ce, qq, cl, Params.from_vector(p))
+        f_se, _, f_cl = muscle.tendon_forces(c, l_ce, qq, cl)
         ankle = muscle.soleus_torque(f_se[:, 0], qq[:, 2])
         return clutch.clutch_torques(f_cl).at[:, 2].add(ankle)[0], f_se[0, 0], f_cl[0, 4]
 

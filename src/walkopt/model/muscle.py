@@ -248,13 +248,19 @@ def soleus_torque(force: ArrayLike, theta_a: ArrayLike) -> Array:
 
 
 class MTUConstants(NamedTuple):
-    """Per-muscle [SOL, HFL, HEX] constants, from the parameters where they are optimized."""
+    """Per-muscle [SOL, HFL, HEX] constants, from the parameters where they are optimized, and the
+    clutch springs that pull on the joints (and the Achilles node) with them.
+
+    Derived from a rollout's parameters once, at its start (`mtu_constants`), and read by the
+    stages; under `vmap` each member has its own.
+    """
 
     f_max: Array  # N
     l_opt: Array  # m
     v_max: Array  # l_opt/s
     l_slack: Array  # m
     k_se: Array  # N/m, series spring
+    k_clutch: Array  # [6] clutch springs in CLUTCHES order (N/m or N·m/rad)
 
 
 def mtu_constants(p: Params) -> MTUConstants:
@@ -265,6 +271,7 @@ def mtu_constants(p: Params) -> MTUConstants:
         v_max=jnp.array([SOL.v_max, HFL.v_max, HEX.v_max]),
         l_slack=jnp.array([SOL.l_slack, HFL.l_slack, HEX.l_slack]),
         k_se=jnp.stack([p.k_achilles, p.k_hfl_se, p.k_hex_se]),
+        k_clutch=clutch.spring_constants(p),
     )
 
 
@@ -301,9 +308,8 @@ def mtu_torques(f_se: ArrayLike, q: ArrayLike) -> Array:
     return jnp.stack([hip, jnp.zeros_like(hip), each[:, 0]], axis=-1)
 
 
-def tendon_energy(l_ce: ArrayLike, q: ArrayLike, p: Params) -> Array:
+def tendon_energy(c: MTUConstants, l_ce: ArrayLike, q: ArrayLike) -> Array:
     """Elastic energy 0.5 k max(stretch, 0)^2 [2, 3] of the series springs (J)."""
-    c = mtu_constants(p)
     stretch = jnp.maximum(mtu_lengths(q, c.l_opt) - l_ce - c.l_slack, 0.0)
     return 0.5 * c.k_se * stretch**2
 
@@ -334,10 +340,10 @@ class FibreStep(NamedTuple):
 
 
 def fibre_step(
+    c: MTUConstants,
     l0: ArrayLike,
     q: ArrayLike,
     cl: clutch.ClutchState,
-    p: Params,
     act: ArrayLike,
     dt: float,
     iterations: int = FIBRE_ITERATIONS,
@@ -362,9 +368,8 @@ def fibre_step(
     force: the energy books close whatever the number of iterations; `hill_residual` says how well
     eq. 1 itself is solved.
     """
-    c = mtu_constants(p)
     l0 = jnp.asarray(l0)
-    balance, velocity = _fibre_residuals(l0, q, cl, p, act, dt, c)
+    balance, velocity = _fibre_residuals(l0, q, cl, act, dt, c)
     bracket = _fibre_bracket(balance, l0, q, cl, c, dt)
     l = _fibre_newton(balance, velocity, l0, bracket, dt, iterations)
     l = _fibre_implicit(balance, l, l0, c)
@@ -376,7 +381,6 @@ def _fibre_residuals(
     l0: Array,
     q: ArrayLike,
     cl: clutch.ClutchState,
-    p: Params,
     act: ArrayLike,
     dt: float,
     c: MTUConstants,
@@ -384,13 +388,13 @@ def _fibre_residuals(
     """The backward-Euler force residual g(l) (with F_bal) and the explicit CE velocity at l."""
 
     def balance(l_ce: Array) -> tuple[Array, Array]:
-        _, f_fib = tendon_forces(l_ce, q, cl, p)[:2]
+        _, f_fib = tendon_forces(c, l_ce, q, cl)[:2]
         f_bal = f_fib - f_pe(l_ce, c.l_opt, c.f_max) + f_be(l_ce, c.l_opt, c.f_max)
         f_hill = act * c.f_max * f_l(l_ce, c.l_opt) * f_v((l_ce - l0) / dt, c.l_opt, c.v_max)
         return f_bal - f_hill, f_bal
 
     def velocity(l_ce: Array) -> Array:
-        _, f_fib = tendon_forces(l_ce, q, cl, p)[:2]
+        _, f_fib = tendon_forces(c, l_ce, q, cl)[:2]
         return fibre_velocity(l_ce, f_fib, act, c.f_max, c.l_opt, c.v_max)[0]
 
     return balance, velocity
@@ -457,7 +461,7 @@ def _fibre_implicit(
 
 
 def tendon_forces(
-    l_ce: ArrayLike, q: ArrayLike, cl: clutch.ClutchState, p: Params
+    c: MTUConstants, l_ce: ArrayLike, q: ArrayLike, cl: clutch.ClutchState
 ) -> tuple[Array, Array, Array]:
     """Series-spring tensions [2, 3], fibre forces [2, 3] and clutch forces [2, 6] (N).
 
@@ -465,8 +469,7 @@ def tendon_forces(
     (paper II.A.1, Fig. 1): F_achilles = F_SOL,fibre + F_AKP, with the AKP unit length = its knee
     term + l_CE,SOL (the node moves with the soleus fibre end).
     """
-    c = mtu_constants(p)
     f_tendon = f_se(mtu_lengths(q, c.l_opt) - l_ce - c.l_slack, c.k_se)
-    f_cl = clutch.clutch_force(cl, clutch.unit_lengths(q, l_ce[:, 0]), clutch.spring_constants(p))
+    f_cl = clutch.clutch_force(cl, clutch.unit_lengths(q, l_ce[:, 0]), c.k_clutch)
     f_fibre = f_tendon.at[:, 0].add(-f_cl[:, 4])
     return f_tendon, f_fibre, f_cl

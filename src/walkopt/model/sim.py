@@ -106,6 +106,7 @@ class Step:
     s0: State  # the state at the start of the step
     s: State  # the state being advanced
     p: Params
+    mtu: muscle.MTUConstants  # the muscles' constants of p, derived once per rollout (`run`)
     k: Sense | None = None
     grf: jnp.ndarray | None = None  # [4, 2] ground forces (F_x, F_y) at the contact points
     ground_damping: jnp.ndarray | None = None  # [4, 2] their damping -dF/dv
@@ -182,11 +183,10 @@ def gait(sim: Simulator, x: Step) -> Step:
 
 def actuate(sim: Simulator, x: Step) -> Step:
     """Stimulation (eq. 3-5), activation (eq. 2), fibre dynamics (eq. 1) and all joint torques."""
-    dt, cc, s, k, p = sim.cfg.dt, sim.cc, x.s, x.k, x.p
-    c = muscle.mtu_constants(p)
+    dt, cc, s, k, p, c = sim.cfg.dt, sim.cc, x.s, x.k, x.p, x.mtu
     fsm = s.gait.fsm
     # delayed sensors
-    _, f_fibre0, _ = muscle.tendon_forces(s.l_ce, k.q, s.clutch, p)
+    _, f_fibre0, _ = muscle.tendon_forces(c, s.l_ce, k.q, s.clutch)
     delay_ap, f_sol_d = control.delay_push(s.delay_ap, f_fibre0[:, 0], s.i)
     delay_hip, hip_d = control.delay_push(s.delay_hip, k.hip, s.i)
     w = None if x.switching is None else x.switching.weight  # [2, 3, 5] (`model.timing`)
@@ -198,9 +198,9 @@ def actuate(sim: Simulator, x: Step) -> Step:
     act = muscle.activation_step(s.act, stim, dt)
 
     with jax.named_scope("fibre"):
-        fib = muscle.fibre_step(s.l_ce, k.q, s.clutch, p, act, dt, sim.cfg.fibre_iterations)
+        fib = muscle.fibre_step(c, s.l_ce, k.q, s.clutch, act, dt, sim.cfg.fibre_iterations)
     l_ce, v_eff = fib.l_ce, fib.v_ce
-    f_se, f_fibre, f_cl = muscle.tendon_forces(l_ce, k.q, s.clutch, p)
+    f_se, f_fibre, f_cl = muscle.tendon_forces(c, l_ce, k.q, s.clutch)
     pd, pd_damping = control.ankle_pd(fsm[:, 0], k.q[:, 2], k.qd[:, 2], p.theta_ref_a, cc, w_pd)
     lim, lim_d = contact.limit_torques(k.q, k.qd, sim.lim)
     torque = (
@@ -250,9 +250,9 @@ def integrate(sim: Simulator, x: Step) -> Step:
     d, mass_matrix, qacc = dynamics.euler(sim.mx, d0, qfrc, big_d, dt)
     energy = (
         ledger.body_energy(d0.qvel, mass_matrix, sim.total_mass, d.subtree_com[1, 2]),
-        muscle.tendon_energy(x.s0.l_ce, k.q, x.p),
+        muscle.tendon_energy(x.mtu, x.s0.l_ce, k.q),
         clutch.spring_energy(
-            x.s0.clutch, clutch.unit_lengths(k.q, x.s0.l_ce[:, 0]), clutch.spring_constants(x.p)
+            x.s0.clutch, clutch.unit_lengths(k.q, x.s0.l_ce[:, 0]), x.mtu.k_clutch
         ),
     )
     flows = _flows(x, 0.5 * dt * (d0.qvel + d.qvel), dt * qacc)
@@ -339,9 +339,12 @@ def account(sim: Simulator, x: Step) -> Step:
 STAGES = (sense, ground, gait, actuate, integrate, account)
 
 
-def step(sim: Simulator, s: State, p: Params) -> tuple[State, Out]:
-    """Advance one time step: the stages in order, then this step's trace sample."""
-    x = Step(s0=s, s=s, p=p)
+def step(sim: Simulator, s: State, p: Params, mtu: muscle.MTUConstants) -> tuple[State, Out]:
+    """Advance one time step: the stages in order, then this step's trace sample.
+
+    `mtu` is `muscle.mtu_constants(p)`, derived once per rollout by its caller.
+    """
+    x = Step(s0=s, s=s, p=p, mtu=mtu)
     for stage in STAGES:
         with jax.named_scope(stage.__name__):  # names the stage's operations in XLA profiles
             x = stage(sim, x)
@@ -403,13 +406,15 @@ def run(
     dynamics. The values are unchanged.
     """
 
+    mtu = muscle.mtu_constants(p)
+
     def body_fn(c: State, _: None) -> tuple[State, None]:
         if window:
             cut = c.i % window == 0
             dynamic = c.replace(metrics=None)  # the metrics are not cut
             dynamic = jax.tree.map(lambda a: jnp.where(cut, jax.lax.stop_gradient(a), a), dynamic)
             c = dynamic.replace(metrics=c.metrics)
-        return step(sim, c, p)[0], None
+        return step(sim, c, p, mtu)[0], None
 
     fn = jax.checkpoint(body_fn) if remat else body_fn
     return jax.lax.scan(fn, s, None, length=n_steps)[0]
@@ -434,10 +439,10 @@ def record(
     speed_factor: jnp.ndarray | float = 1.0,
 ) -> tuple[State, Out]:
     """A rollout that also returns every `every`-th step's signals; events are OR-ed in between."""
-    n = n_steps or sim.cfg.n_steps
+    n, mtu = n_steps or sim.cfg.n_steps, muscle.mtu_constants(p)
 
     def inner(c: State, _: None) -> tuple[State, Out]:
-        return step(sim, c, p)
+        return step(sim, c, p, mtu)
 
     def outer(c: State, _: None) -> tuple[State, Out]:
         c, o = jax.lax.scan(inner, c, None, length=every)

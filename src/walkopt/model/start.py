@@ -59,9 +59,8 @@ def initial_qpos_qvel(geo: Geometry) -> tuple[np.ndarray, np.ndarray]:
     return qpos, qvel
 
 
-def equilibrium_l_ce(q: jnp.ndarray, act: jnp.ndarray, p: Params) -> jnp.ndarray:
+def equilibrium_l_ce(c: muscle.MTUConstants, q: jnp.ndarray, act: jnp.ndarray) -> jnp.ndarray:
     """Fibre lengths [2, 3] where tendon force equals isometric fibre force (bisection + Newton)."""
-    c = muscle.mtu_constants(p)
     l_mtu = muscle.mtu_lengths(q, c.l_opt)
 
     def residual(l_ce: jnp.ndarray) -> jnp.ndarray:
@@ -107,13 +106,13 @@ def init(sim: Simulator, p: Params, speed_factor: jnp.ndarray | float = 1.0) -> 
     d = d.replace(qpos=jnp.asarray(sim.q0, d.qpos.dtype), qvel=qvel)
     d = mjx.forward(sim.mx, d)
     q = d.qpos[3:].reshape(2, 3)
-    act = jnp.full((2, 3), sim.cc.s0)
-    l_ce = equilibrium_l_ce(q, act, p)
+    act, c = jnp.full((2, 3), sim.cc.s0), muscle.mtu_constants(p)
+    l_ce = equilibrium_l_ce(c, q, act)
     # right leg just struck (ankle 1, knee 4, hip 2); left leg in pre-swing (ankle 2, knee 1, hip 2)
     fsm = jnp.array([[1, 4, 2], [2, 1, 2]], jnp.int32)
     engaged = jnp.array([[0, 0, 1, 0, 0, 1], [0, 0, 0, 0, 1, 0]], bool)  # KEX+ADF right; AKP left
     cl = clutch.init_state(clutch.unit_lengths(q, l_ce[:, 0]), engaged)
-    _, f_fibre, _ = muscle.tendon_forces(l_ce, q, cl, p)
+    _, f_fibre, _ = muscle.tendon_forces(c, l_ce, q, cl)
     pts = kinematics.site_positions(sim.geo, d.qpos)
     zero = jnp.zeros((), d.qpos.dtype)
     return State(
@@ -129,7 +128,7 @@ def init(sim: Simulator, p: Params, speed_factor: jnp.ndarray | float = 1.0) -> 
         act=act,
         delay_ap=control.delay_init(f_fibre[:, 0], sim.cc.delay_ap, sim.cfg.dt),
         delay_hip=control.delay_init(hip_signals(d.qpos, d.qvel), sim.cc.delay_hip, sim.cfg.dt),
-        metrics=_start_metrics(sim, d, q, l_ce, cl, p, zero),
+        metrics=_start_metrics(sim, d, q, l_ce, cl, c, zero),
         i=jnp.int32(0),
     )
 
@@ -153,7 +152,7 @@ def _start_metrics(
     q: jnp.ndarray,
     l_ce: jnp.ndarray,
     cl: clutch.ClutchState,
-    p: Params,
+    c: muscle.MTUConstants,
     zero: jnp.ndarray,
 ) -> Metrics:
     """The metrics at the start: nothing walked or done yet, the energy ledger at its start."""
@@ -168,10 +167,8 @@ def _start_metrics(
         work_limits=zero,
         ledger=ledger.init(
             ledger.body_energy(d.qvel, mjx.full_m(sim.mx, d), sim.total_mass, d.subtree_com[1, 2]),
-            muscle.tendon_energy(l_ce, q, p),
-            clutch.spring_energy(
-                cl, clutch.unit_lengths(q, l_ce[:, 0]), clutch.spring_constants(p)
-            ),
+            muscle.tendon_energy(c, l_ce, q),
+            clutch.spring_energy(cl, clutch.unit_lengths(q, l_ce[:, 0]), c.k_clutch),
         ),
         fallen=jnp.array(False),
         done=jnp.array(False),
