@@ -56,8 +56,9 @@ def _run(hip_switch_on_hs: bool = False, cycles: tuple | None = None):
 
     def step(g, signals):
         ld, kn, kv = signals
-        ev = control.detect_events(g, ld[None], kn[None], kv[None], BW)
-        g, before, _ = control.update_fsm(cfg, g, ev, ld[None], kv[None])
+        sig = control.LegSignals(ld[None], kn[None], kv[None])
+        ev = control.detect_events(cfg, g, sig)
+        g, before, _ = control.update_fsm(cfg, g, ev, sig)
         return g, (g.fsm[0], ev[0], control.clutch_engage(before, g.fsm)[0])
 
     signals = (jnp.asarray(load), jnp.asarray(knee), jnp.asarray(knee_vel))
@@ -90,8 +91,9 @@ def test_max_stance_flexion_waits_for_foot_flat():
         fsm=jnp.array([[2, 4, 2]]), stance=jnp.array([True]), flat=jnp.array([True]),
         stance_time=jnp.array([0.5]), unloaded_time=jnp.array([0.02]),
     )  # fmt: skip
-    ev = control.detect_events(g, jnp.zeros((1, 2)), jnp.array([0.2]), jnp.array([-1.0]), BW)
-    new, before, _ = control.update_fsm(CFG, g, ev, jnp.zeros((1, 2)), jnp.array([-1.0]))
+    sig = control.LegSignals(jnp.zeros((1, 2)), jnp.array([0.2]), jnp.array([-1.0]))
+    ev = control.detect_events(CFG, g, sig)
+    new, before, _ = control.update_fsm(CFG, g, ev, sig)
     assert bool(ev[0, 0]) and int(new.fsm[0, 1]) == 2
     engage = np.asarray(control.clutch_engage(before, new.fsm))[0]
     assert engage[0] and not engage[4]  # KHA engages at toe off, AKP does not

@@ -62,9 +62,10 @@ def _carriers(theta: jax.Array, n_cycles: int = 2) -> tuple[jax.Array, jax.Array
     def step(carry, sig):
         g, ts = carry
         ld, kn, kv = (x[None] for x in sig)
-        ev = control.detect_events(g, ld, kn, kv, BW)
-        ts, ph = timing.event_phases(ts, g, ld, kn, kv, BW)
-        g, _, sw = control.update_fsm(CFG, g, ev, ld, kv, ph)
+        sig = control.LegSignals(ld, kn, kv)
+        ev = control.detect_events(CFG, g, sig)
+        ts, ph = timing.event_phases(CFG, ts, g, sig)
+        g, _, sw = control.update_fsm(CFG, g, ev, sig, ph)
         return (g, ts), (g.fsm[0], ev[0], sw.entered[0])
 
     _, out = jax.lax.scan(step, (g0, ts0), signals)

@@ -44,6 +44,7 @@ import dataclasses
 import functools
 import math
 import operator
+from typing import NamedTuple
 
 import jax.numpy as jnp
 from flax import struct
@@ -88,10 +89,17 @@ class GaitState:
     flexed: jnp.ndarray  # bool [2], the swing knee passed its maximum flexion since toe off
 
 
-def detect_events(
-    g: GaitState, load: jnp.ndarray, knee: jnp.ndarray, knee_vel: jnp.ndarray, bw: float
-) -> jnp.ndarray:
-    """Gait events [2, 6] in EVENTS order from point loads [2, 2] (heel, ball; N) and knee state."""
+class LegSignals(NamedTuple):
+    """This step's signals of each leg that the gait events are read from."""
+
+    load: jnp.ndarray  # [2, 2] heel and ball loads (N)
+    knee: jnp.ndarray  # [2] knee angle (rad)
+    knee_vel: jnp.ndarray  # [2] knee velocity (rad/s)
+
+
+def detect_events(cfg: SimConfig, g: GaitState, sig: LegSignals) -> jnp.ndarray:
+    """Gait events [2, 6] in EVENTS order from this step's signals and the detector's memory."""
+    load, knee, knee_vel, bw = sig.load, sig.knee, sig.knee_vel, cfg.bw
     leg_load = load.sum(-1)
     hs = ~g.stance & (leg_load > HS_LOAD * bw)
     unloaded = leg_load < OFF_LOAD * bw
@@ -145,15 +153,13 @@ def update_fsm(
     cfg: SimConfig,
     g: GaitState,
     ev: jnp.ndarray,
-    load: jnp.ndarray,
-    knee_vel: jnp.ndarray,
+    sig: LegSignals,
     phases: jnp.ndarray | None = None,
 ) -> tuple[GaitState, jnp.ndarray, Switching | None]:
     """Apply the transitions of the module docstring; returns the new state, the FSM [2, 3] before
     and, given the events' carriers `phases` [2, 6] (`model.timing`), the transitions' carriers.
 
-    load [2, 2] and knee_vel [2] are this step's point loads and knee velocity; they become the
-    detector's memory.
+    The loads and the knee velocity of `sig` become the detector's memory.
     """
     n = len(EVENTS)
     on = dict(zip(EVENTS, (ev[..., i] for i in range(n)), strict=True))
@@ -189,13 +195,15 @@ def update_fsm(
     stance = (g.stance | hs) & ~to
     swing = ~stance & ~to
     new = g.replace(
-        flexed=swing & _swing_max_flexion(g, knee_vel),
+        flexed=swing & _swing_max_flexion(g, sig.knee_vel),
         fsm=jnp.stack([a, k, h], axis=-1),
         stance=stance,
         flat=stance & (g.flat | ff),
         stance_time=jnp.where(stance & ~hs, g.stance_time + cfg.dt, 0.0),
-        knee_vel=knee_vel,
-        unloaded_time=jnp.where(load.sum(-1) < OFF_LOAD * cfg.bw, g.unloaded_time + cfg.dt, 0.0),
+        knee_vel=sig.knee_vel,
+        unloaded_time=jnp.where(
+            sig.load.sum(-1) < OFF_LOAD * cfg.bw, g.unloaded_time + cfg.dt, 0.0
+        ),
     )
     return new, g.fsm, switching
 

@@ -330,6 +330,15 @@ def _narrow(
     )
 
 
+class FibreStart(NamedTuple):
+    """What a fibre step starts from."""
+
+    l_ce: Array  # [2, 3] m, fibre lengths at the start of the step
+    q: Array  # [2, 3] joint angles (rad)
+    cl: clutch.ClutchState  # the clutches (the AKP pulls on the Achilles node)
+    act: Array  # [2, 3] activations over the step
+
+
 class FibreStep(NamedTuple):
     """A backward-Euler fibre step: the new length and what the CE does over the step."""
 
@@ -340,13 +349,7 @@ class FibreStep(NamedTuple):
 
 
 def fibre_step(
-    c: MTUConstants,
-    l0: ArrayLike,
-    q: ArrayLike,
-    cl: clutch.ClutchState,
-    act: ArrayLike,
-    dt: float,
-    iterations: int = FIBRE_ITERATIONS,
+    c: MTUConstants, x: FibreStart, dt: float, iterations: int = FIBRE_ITERATIONS
 ) -> FibreStep:
     """Backward Euler on the fibre's force balance (eq. 1) at the end of the step.
 
@@ -368,24 +371,21 @@ def fibre_step(
     force: the energy books close whatever the number of iterations; `hill_residual` says how well
     eq. 1 itself is solved.
     """
-    l0 = jnp.asarray(l0)
-    balance, velocity = _fibre_residuals(l0, q, cl, act, dt, c)
-    bracket = _fibre_bracket(balance, l0, q, cl, c, dt)
-    l = _fibre_newton(balance, velocity, l0, bracket, dt, iterations)
+    x = x._replace(l_ce=jnp.asarray(x.l_ce))
+    l0 = x.l_ce
+    balance, velocity = _fibre_residuals(c, x, dt)
+    bracket = _fibre_bracket(c, x, balance, dt)
+    l = _fibre_newton((balance, velocity), l0, bracket, dt, iterations)
     l = _fibre_implicit(balance, l, l0, c)
     r, f_bal = balance(l)
     return FibreStep(l, (l - l0) / dt, f_bal, r)
 
 
 def _fibre_residuals(
-    l0: Array,
-    q: ArrayLike,
-    cl: clutch.ClutchState,
-    act: ArrayLike,
-    dt: float,
-    c: MTUConstants,
+    c: MTUConstants, x: FibreStart, dt: float
 ) -> tuple[Callable[[Array], tuple[Array, Array]], Callable[[Array], Array]]:
     """The backward-Euler force residual g(l) (with F_bal) and the explicit CE velocity at l."""
+    l0, q, cl, act = x
 
     def balance(l_ce: Array) -> tuple[Array, Array]:
         _, f_fib = tendon_forces(c, l_ce, q, cl)[:2]
@@ -401,14 +401,13 @@ def _fibre_residuals(
 
 
 def _fibre_bracket(
-    balance: Callable[[Array], tuple[Array, Array]],
-    l0: Array,
-    q: ArrayLike,
-    cl: clutch.ClutchState,
     c: MTUConstants,
+    x: FibreStart,
+    balance: Callable[[Array], tuple[Array, Array]],
     dt: float,
 ) -> tuple[Array, Array, Array, Array]:
     """The root bracket of g over the admissible CE speeds, narrowed to the smooth piece."""
+    l0, q, cl = x.l_ce, x.q, x.cl
     reach = dt * c.v_max * c.l_opt
     bracket = (l0 - 1.001 * reach, l0 + 1.001 * V_ECC_MAX * reach)
     bracket = (*bracket, balance(bracket[0])[0], balance(bracket[1])[0])
@@ -423,14 +422,14 @@ def _fibre_bracket(
 
 
 def _fibre_newton(
-    balance: Callable[[Array], tuple[Array, Array]],
-    velocity: Callable[[Array], Array],
+    residuals: tuple[Callable[[Array], tuple[Array, Array]], Callable[[Array], Array]],
     l0: Array,
     bracket: tuple[Array, Array, Array, Array],
     dt: float,
     iterations: int,
 ) -> Array:
     """Safeguarded Newton on g from the linearly implicit Euler step, secant where it leaves."""
+    balance, velocity = residuals
     v0, dv0 = jax.jvp(velocity, (l0,), (jnp.ones_like(l0),))
     l = jnp.clip(l0 + dt * v0 / (1.0 - dt * jnp.minimum(dv0, 0.0)), *bracket[:2])
     for _ in range(iterations):

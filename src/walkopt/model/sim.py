@@ -166,12 +166,13 @@ def ground(sim: Simulator, x: Step) -> Step:
 
 def gait(sim: Simulator, x: Step) -> Step:
     """Gait events, FSM transitions and which clutches engage."""
-    load, k, s = x.grf[:, 1].reshape(2, 2), x.k, x.s
-    ev = control.detect_events(s.gait, load, k.q[:, 1], k.qd[:, 1], sim.bw)
+    s = x.s
+    sig = control.LegSignals(x.grf[:, 1].reshape(2, 2), x.k.q[:, 1], x.k.qd[:, 1])
+    ev = control.detect_events(sim.cfg, s.gait, sig)
     ts, ph = s.timing, None
     if sim.cfg.event_timing:
-        ts, ph = timing.event_phases(ts, s.gait, load, k.q[:, 1], k.qd[:, 1], sim.bw)
-    g, before, sw = control.update_fsm(sim.cfg, s.gait, ev, load, k.qd[:, 1], ph)
+        ts, ph = timing.event_phases(sim.cfg, ts, s.gait, sig)
+    g, before, sw = control.update_fsm(sim.cfg, s.gait, ev, sig, ph)
     return x.replace(
         s=s.replace(gait=g, timing=ts),
         events=ev,
@@ -198,7 +199,8 @@ def actuate(sim: Simulator, x: Step) -> Step:
     act = muscle.activation_step(s.act, stim, dt)
 
     with jax.named_scope("fibre"):
-        fib = muscle.fibre_step(c, s.l_ce, k.q, s.clutch, act, dt, sim.cfg.fibre_iterations)
+        x0 = muscle.FibreStart(s.l_ce, k.q, s.clutch, act)
+        fib = muscle.fibre_step(c, x0, dt, sim.cfg.fibre_iterations)
     l_ce, v_eff = fib.l_ce, fib.v_ce
     f_se, f_fibre, f_cl = muscle.tendon_forces(c, l_ce, k.q, s.clutch)
     pd, pd_damping = control.ankle_pd(fsm[:, 0], k.q[:, 2], k.qd[:, 2], p.theta_ref_a, cc, w_pd)

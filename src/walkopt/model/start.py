@@ -114,7 +114,6 @@ def init(sim: Simulator, p: Params, speed_factor: jnp.ndarray | float = 1.0) -> 
     cl = clutch.init_state(clutch.unit_lengths(q, l_ce[:, 0]), engaged)
     _, f_fibre, _ = muscle.tendon_forces(c, l_ce, q, cl)
     pts = kinematics.site_positions(sim.geo, d.qpos)
-    zero = jnp.zeros((), d.qpos.dtype)
     return State(
         data=d,
         ground=contact.init_contact(pts[:, 0]),
@@ -128,7 +127,7 @@ def init(sim: Simulator, p: Params, speed_factor: jnp.ndarray | float = 1.0) -> 
         act=act,
         delay_ap=control.delay_init(f_fibre[:, 0], sim.cc.delay_ap, sim.cfg.dt),
         delay_hip=control.delay_init(hip_signals(d.qpos, d.qvel), sim.cc.delay_hip, sim.cfg.dt),
-        metrics=_start_metrics(sim, d, q, l_ce, cl, c, zero),
+        metrics=_start_metrics(sim, d, l_ce, cl, c),
         i=jnp.int32(0),
     )
 
@@ -147,15 +146,10 @@ def _start_gait(fsm: jnp.ndarray, d: mjx.Data) -> control.GaitState:
 
 
 def _start_metrics(
-    sim: Simulator,
-    d: mjx.Data,
-    q: jnp.ndarray,
-    l_ce: jnp.ndarray,
-    cl: clutch.ClutchState,
-    c: muscle.MTUConstants,
-    zero: jnp.ndarray,
+    sim: Simulator, d: mjx.Data, l_ce: jnp.ndarray, cl: clutch.ClutchState, c: muscle.MTUConstants
 ) -> Metrics:
     """The metrics at the start: nothing walked or done yet, the energy ledger at its start."""
+    q, zero = d.qpos[3:].reshape(2, 3), jnp.zeros((), d.qpos.dtype)
     return Metrics(
         x0=d.qpos[0],
         distance=zero,

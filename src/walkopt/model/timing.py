@@ -38,7 +38,8 @@ import jax.numpy as jnp
 from flax import struct
 from jax import Array
 
-from walkopt.model.control import HS_LOAD, KNEE_48, OFF_LOAD, GaitState
+from walkopt.model.control import HS_LOAD, KNEE_48, OFF_LOAD, GaitState, LegSignals
+from walkopt.model.simconfig import SimConfig
 from walkopt.model.tangent import crossing
 
 
@@ -57,13 +58,14 @@ def init(load: Array, knee: Array) -> TimingState:
 
 
 def event_phases(
-    ts: TimingState, g: GaitState, load: Array, knee: Array, knee_vel: Array, bw: float
+    cfg: SimConfig, ts: TimingState, g: GaitState, sig: LegSignals
 ) -> tuple[TimingState, Array]:
     """This step's carriers [2, 6] in `vocab.EVENTS` order, and the updated memory.
 
     g is the gait state at the start of the step (its knee velocity and unloaded time are the
-    previous step's); load [2, 2], knee and knee_vel [2] are this step's.
+    previous step's); `sig` are this step's signals.
     """
+    load, knee, knee_vel, bw = sig.load, sig.knee, sig.knee_vel, cfg.bw
     leg, leg_prev = load.sum(-1), ts.load.sum(-1)
     unload = crossing(OFF_LOAD * bw - leg, OFF_LOAD * bw - leg_prev)
     newly_unloaded = (leg < OFF_LOAD * bw) & (leg_prev >= OFF_LOAD * bw)
