@@ -105,6 +105,7 @@ HFL = MuscleConstants(
     theta_ref=0.0,
     sign=-1.0,
 )
+MTUS = (SOL, HFL, HEX)  # the literature rows above in `vocab.MUSCLES` order
 
 
 def f_l(l_ce: ArrayLike, l_opt: ArrayLike) -> Array:
@@ -268,8 +269,8 @@ def mtu_constants(p: Params) -> MTUConstants:
     return MTUConstants(
         f_max=jnp.stack([p.f_max_ap, jnp.asarray(HFL.f_max), jnp.asarray(HEX.f_max)]),
         l_opt=jnp.stack([p.l_opt_ap, jnp.asarray(HFL.l_opt), jnp.asarray(HEX.l_opt)]),
-        v_max=jnp.array([SOL.v_max, HFL.v_max, HEX.v_max]),
-        l_slack=jnp.array([SOL.l_slack, HFL.l_slack, HEX.l_slack]),
+        v_max=jnp.array([m.v_max for m in MTUS]),
+        l_slack=jnp.array([m.l_slack for m in MTUS]),
         k_se=jnp.stack([p.k_achilles, p.k_hfl_se, p.k_hex_se]),
         k_clutch=clutch.spring_constants(p),
     )
@@ -277,7 +278,7 @@ def mtu_constants(p: Params) -> MTUConstants:
 
 def mtu_lengths(q: ArrayLike, l_opt: ArrayLike) -> Array:
     """MTU lengths [..., 3] of SOL, HFL, HEX from leg joint angles [..., 3] (m)."""
-    l_ref = l_opt + jnp.array([SOL.l_slack, HFL.l_slack, HEX.l_slack])
+    l_ref = l_opt + jnp.array([m.l_slack for m in MTUS])
     hip = q[..., 0]
     return jnp.stack(
         [
