@@ -7,7 +7,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_control import BW, DT, _late_swing, _synthetic_cycles
+from test_control import BW, CFG, DT, _late_swing, _synthetic_cycles
 
 from walkopt import config
 from walkopt.model import control, params, sim, tangent, timing
@@ -56,16 +56,16 @@ def _carriers(theta: jax.Array, n_cycles: int = 2) -> tuple[jax.Array, jax.Array
         shifted(knee),
         shifted(knee_vel),
     )
-    cc = control.ControlConstants()
     g0 = _late_swing(knee_vel[0])
     ts0 = timing.init(jnp.full((1, 2), 0.0), jnp.asarray(knee[:1]))
 
     def step(carry, sig):
         g, ts = carry
         ld, kn, kv = (x[None] for x in sig)
-        ev = control.detect_events(g, ld, kn, kv, BW)
-        ts, ph = timing.event_phases(ts, g, ld, kn, kv, BW)
-        g, _, sw = control.update_fsm(g, ev, ld, kv, DT, cc, BW, ph)
+        sig = control.LegSignals(ld, kn, kv)
+        ev = control.detect_events(CFG, g, sig)
+        ts, ph = timing.event_phases(CFG, ts, g, sig)
+        g, _, sw = control.update_fsm(CFG, g, ev, sig, ph)
         return (g, ts), (g.fsm[0], ev[0], sw.entered[0])
 
     _, out = jax.lax.scan(step, (g0, ts0), signals)

@@ -44,12 +44,14 @@ import dataclasses
 import functools
 import math
 import operator
+from typing import NamedTuple
 
 import jax.numpy as jnp
 from flax import struct
 
 from walkopt.model.muscle import S_MIN
 from walkopt.model.params import Params
+from walkopt.model.simconfig import SimConfig
 from walkopt.model.tangent import with_tangent
 from walkopt.model.vocab import EVENTS
 
@@ -72,9 +74,6 @@ class ControlConstants:
         20.0  # N*m/rad, low-gain swing ankle PD (hand choice: ~1/40 of stance stiffness)
     )
     kd_ankle: float = 1.0  # N*m*s/rad, swing ankle PD (damping ratio ~0.8 with the foot's inertia)
-    hip_switch_on_hs: bool = (
-        False  # hip 1 -> 2 at HS instead of MAXEXT (paper's Discussion variant)
-    )
 
 
 @struct.dataclass
@@ -90,10 +89,17 @@ class GaitState:
     flexed: jnp.ndarray  # bool [2], the swing knee passed its maximum flexion since toe off
 
 
-def detect_events(
-    g: GaitState, load: jnp.ndarray, knee: jnp.ndarray, knee_vel: jnp.ndarray, bw: float
-) -> jnp.ndarray:
-    """Gait events [2, 6] in EVENTS order from point loads [2, 2] (heel, ball; N) and knee state."""
+class LegSignals(NamedTuple):
+    """This step's signals of each leg that the gait events are read from."""
+
+    load: jnp.ndarray  # [2, 2] heel and ball loads (N)
+    knee: jnp.ndarray  # [2] knee angle (rad)
+    knee_vel: jnp.ndarray  # [2] knee velocity (rad/s)
+
+
+def detect_events(cfg: SimConfig, g: GaitState, sig: LegSignals) -> jnp.ndarray:
+    """Gait events [2, 6] in EVENTS order from this step's signals and the detector's memory."""
+    load, knee, knee_vel, bw = sig.load, sig.knee, sig.knee_vel, cfg.bw
     leg_load = load.sum(-1)
     hs = ~g.stance & (leg_load > HS_LOAD * bw)
     unloaded = leg_load < OFF_LOAD * bw
@@ -144,20 +150,16 @@ class Switching:
 
 
 def update_fsm(
+    cfg: SimConfig,
     g: GaitState,
     ev: jnp.ndarray,
-    load: jnp.ndarray,
-    knee_vel: jnp.ndarray,
-    dt: float,
-    cc: ControlConstants,
-    bw: float,
+    sig: LegSignals,
     phases: jnp.ndarray | None = None,
 ) -> tuple[GaitState, jnp.ndarray, Switching | None]:
     """Apply the transitions of the module docstring; returns the new state, the FSM [2, 3] before
     and, given the events' carriers `phases` [2, 6] (`model.timing`), the transitions' carriers.
 
-    load [2, 2] and knee_vel [2] are this step's point loads and knee velocity; they become the
-    detector's memory.
+    The loads and the knee velocity of `sig` become the detector's memory.
     """
     n = len(EVENTS)
     on = dict(zip(EVENTS, (ev[..., i] for i in range(n)), strict=True))
@@ -175,7 +177,7 @@ def update_fsm(
             state, carried = _go(state, src, dst, tuple(on[e] for e in names), phs, carried)
         return state, carried
 
-    hip_on = ("HS",) if cc.hip_switch_on_hs else ("HS", "MAXEXT")
+    hip_on = ("HS",) if cfg.hip_switch_on_hs else ("HS", "MAXEXT")
     a, ca = fsm(g.fsm[..., 0], (3, 1, ("HS",)), (1, 2, ("FF",)), (2, 3, ("TO",)))
     k, ck = fsm(
         g.fsm[..., 1],
@@ -193,13 +195,15 @@ def update_fsm(
     stance = (g.stance | hs) & ~to
     swing = ~stance & ~to
     new = g.replace(
-        flexed=swing & _swing_max_flexion(g, knee_vel),
+        flexed=swing & _swing_max_flexion(g, sig.knee_vel),
         fsm=jnp.stack([a, k, h], axis=-1),
         stance=stance,
         flat=stance & (g.flat | ff),
-        stance_time=jnp.where(stance & ~hs, g.stance_time + dt, 0.0),
-        knee_vel=knee_vel,
-        unloaded_time=jnp.where(load.sum(-1) < OFF_LOAD * bw, g.unloaded_time + dt, 0.0),
+        stance_time=jnp.where(stance & ~hs, g.stance_time + cfg.dt, 0.0),
+        knee_vel=sig.knee_vel,
+        unloaded_time=jnp.where(
+            sig.load.sum(-1) < OFF_LOAD * cfg.bw, g.unloaded_time + cfg.dt, 0.0
+        ),
     )
     return new, g.fsm, switching
 

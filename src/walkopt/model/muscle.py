@@ -105,6 +105,7 @@ HFL = MuscleConstants(
     theta_ref=0.0,
     sign=-1.0,
 )
+MTUS = (SOL, HFL, HEX)  # the literature rows above in `vocab.MUSCLES` order
 
 
 def f_l(l_ce: ArrayLike, l_opt: ArrayLike) -> Array:
@@ -248,13 +249,19 @@ def soleus_torque(force: ArrayLike, theta_a: ArrayLike) -> Array:
 
 
 class MTUConstants(NamedTuple):
-    """Per-muscle [SOL, HFL, HEX] constants, from the parameters where they are optimized."""
+    """Per-muscle [SOL, HFL, HEX] constants, from the parameters where they are optimized, and the
+    clutch springs that pull on the joints (and the Achilles node) with them.
+
+    Derived from a rollout's parameters once, at its start (`mtu_constants`), and read by the
+    stages; under `vmap` each member has its own.
+    """
 
     f_max: Array  # N
     l_opt: Array  # m
     v_max: Array  # l_opt/s
     l_slack: Array  # m
     k_se: Array  # N/m, series spring
+    k_clutch: Array  # [6] clutch springs in CLUTCHES order (N/m or N·m/rad)
 
 
 def mtu_constants(p: Params) -> MTUConstants:
@@ -262,15 +269,16 @@ def mtu_constants(p: Params) -> MTUConstants:
     return MTUConstants(
         f_max=jnp.stack([p.f_max_ap, jnp.asarray(HFL.f_max), jnp.asarray(HEX.f_max)]),
         l_opt=jnp.stack([p.l_opt_ap, jnp.asarray(HFL.l_opt), jnp.asarray(HEX.l_opt)]),
-        v_max=jnp.array([SOL.v_max, HFL.v_max, HEX.v_max]),
-        l_slack=jnp.array([SOL.l_slack, HFL.l_slack, HEX.l_slack]),
+        v_max=jnp.array([m.v_max for m in MTUS]),
+        l_slack=jnp.array([m.l_slack for m in MTUS]),
         k_se=jnp.stack([p.k_achilles, p.k_hfl_se, p.k_hex_se]),
+        k_clutch=clutch.spring_constants(p),
     )
 
 
 def mtu_lengths(q: ArrayLike, l_opt: ArrayLike) -> Array:
     """MTU lengths [..., 3] of SOL, HFL, HEX from leg joint angles [..., 3] (m)."""
-    l_ref = l_opt + jnp.array([SOL.l_slack, HFL.l_slack, HEX.l_slack])
+    l_ref = l_opt + jnp.array([m.l_slack for m in MTUS])
     hip = q[..., 0]
     return jnp.stack(
         [
@@ -301,9 +309,8 @@ def mtu_torques(f_se: ArrayLike, q: ArrayLike) -> Array:
     return jnp.stack([hip, jnp.zeros_like(hip), each[:, 0]], axis=-1)
 
 
-def tendon_energy(l_ce: ArrayLike, q: ArrayLike, p: Params) -> Array:
+def tendon_energy(c: MTUConstants, l_ce: ArrayLike, q: ArrayLike) -> Array:
     """Elastic energy 0.5 k max(stretch, 0)^2 [2, 3] of the series springs (J)."""
-    c = mtu_constants(p)
     stretch = jnp.maximum(mtu_lengths(q, c.l_opt) - l_ce - c.l_slack, 0.0)
     return 0.5 * c.k_se * stretch**2
 
@@ -324,6 +331,15 @@ def _narrow(
     )
 
 
+class FibreStart(NamedTuple):
+    """What a fibre step starts from."""
+
+    l_ce: Array  # [2, 3] m, fibre lengths at the start of the step
+    q: Array  # [2, 3] joint angles (rad)
+    cl: clutch.ClutchState  # the clutches (the AKP pulls on the Achilles node)
+    act: Array  # [2, 3] activations over the step
+
+
 class FibreStep(NamedTuple):
     """A backward-Euler fibre step: the new length and what the CE does over the step."""
 
@@ -334,13 +350,7 @@ class FibreStep(NamedTuple):
 
 
 def fibre_step(
-    l0: ArrayLike,
-    q: ArrayLike,
-    cl: clutch.ClutchState,
-    p: Params,
-    act: ArrayLike,
-    dt: float,
-    iterations: int = FIBRE_ITERATIONS,
+    c: MTUConstants, x: FibreStart, dt: float, iterations: int = FIBRE_ITERATIONS
 ) -> FibreStep:
     """Backward Euler on the fibre's force balance (eq. 1) at the end of the step.
 
@@ -362,49 +372,43 @@ def fibre_step(
     force: the energy books close whatever the number of iterations; `hill_residual` says how well
     eq. 1 itself is solved.
     """
-    c = mtu_constants(p)
-    l0 = jnp.asarray(l0)
-    balance, velocity = _fibre_residuals(l0, q, cl, p, act, dt, c)
-    bracket = _fibre_bracket(balance, l0, q, cl, c, dt)
-    l = _fibre_newton(balance, velocity, l0, bracket, dt, iterations)
+    x = x._replace(l_ce=jnp.asarray(x.l_ce))
+    l0 = x.l_ce
+    balance, velocity = _fibre_residuals(c, x, dt)
+    bracket = _fibre_bracket(c, x, balance, dt)
+    l = _fibre_newton((balance, velocity), l0, bracket, dt, iterations)
     l = _fibre_implicit(balance, l, l0, c)
     r, f_bal = balance(l)
     return FibreStep(l, (l - l0) / dt, f_bal, r)
 
 
 def _fibre_residuals(
-    l0: Array,
-    q: ArrayLike,
-    cl: clutch.ClutchState,
-    p: Params,
-    act: ArrayLike,
-    dt: float,
-    c: MTUConstants,
+    c: MTUConstants, x: FibreStart, dt: float
 ) -> tuple[Callable[[Array], tuple[Array, Array]], Callable[[Array], Array]]:
     """The backward-Euler force residual g(l) (with F_bal) and the explicit CE velocity at l."""
+    l0, q, cl, act = x
 
     def balance(l_ce: Array) -> tuple[Array, Array]:
-        _, f_fib = tendon_forces(l_ce, q, cl, p)[:2]
+        _, f_fib = tendon_forces(c, l_ce, q, cl)[:2]
         f_bal = f_fib - f_pe(l_ce, c.l_opt, c.f_max) + f_be(l_ce, c.l_opt, c.f_max)
         f_hill = act * c.f_max * f_l(l_ce, c.l_opt) * f_v((l_ce - l0) / dt, c.l_opt, c.v_max)
         return f_bal - f_hill, f_bal
 
     def velocity(l_ce: Array) -> Array:
-        _, f_fib = tendon_forces(l_ce, q, cl, p)[:2]
+        _, f_fib = tendon_forces(c, l_ce, q, cl)[:2]
         return fibre_velocity(l_ce, f_fib, act, c.f_max, c.l_opt, c.v_max)[0]
 
     return balance, velocity
 
 
 def _fibre_bracket(
-    balance: Callable[[Array], tuple[Array, Array]],
-    l0: Array,
-    q: ArrayLike,
-    cl: clutch.ClutchState,
     c: MTUConstants,
+    x: FibreStart,
+    balance: Callable[[Array], tuple[Array, Array]],
     dt: float,
 ) -> tuple[Array, Array, Array, Array]:
     """The root bracket of g over the admissible CE speeds, narrowed to the smooth piece."""
+    l0, q, cl = x.l_ce, x.q, x.cl
     reach = dt * c.v_max * c.l_opt
     bracket = (l0 - 1.001 * reach, l0 + 1.001 * V_ECC_MAX * reach)
     bracket = (*bracket, balance(bracket[0])[0], balance(bracket[1])[0])
@@ -419,14 +423,14 @@ def _fibre_bracket(
 
 
 def _fibre_newton(
-    balance: Callable[[Array], tuple[Array, Array]],
-    velocity: Callable[[Array], Array],
+    residuals: tuple[Callable[[Array], tuple[Array, Array]], Callable[[Array], Array]],
     l0: Array,
     bracket: tuple[Array, Array, Array, Array],
     dt: float,
     iterations: int,
 ) -> Array:
     """Safeguarded Newton on g from the linearly implicit Euler step, secant where it leaves."""
+    balance, velocity = residuals
     v0, dv0 = jax.jvp(velocity, (l0,), (jnp.ones_like(l0),))
     l = jnp.clip(l0 + dt * v0 / (1.0 - dt * jnp.minimum(dv0, 0.0)), *bracket[:2])
     for _ in range(iterations):
@@ -457,7 +461,7 @@ def _fibre_implicit(
 
 
 def tendon_forces(
-    l_ce: ArrayLike, q: ArrayLike, cl: clutch.ClutchState, p: Params
+    c: MTUConstants, l_ce: ArrayLike, q: ArrayLike, cl: clutch.ClutchState
 ) -> tuple[Array, Array, Array]:
     """Series-spring tensions [2, 3], fibre forces [2, 3] and clutch forces [2, 6] (N).
 
@@ -465,8 +469,7 @@ def tendon_forces(
     (paper II.A.1, Fig. 1): F_achilles = F_SOL,fibre + F_AKP, with the AKP unit length = its knee
     term + l_CE,SOL (the node moves with the soleus fibre end).
     """
-    c = mtu_constants(p)
     f_tendon = f_se(mtu_lengths(q, c.l_opt) - l_ce - c.l_slack, c.k_se)
-    f_cl = clutch.clutch_force(cl, clutch.unit_lengths(q, l_ce[:, 0]), clutch.spring_constants(p))
+    f_cl = clutch.clutch_force(cl, clutch.unit_lengths(q, l_ce[:, 0]), c.k_clutch)
     f_fibre = f_tendon.at[:, 0].add(-f_cl[:, 4])
     return f_tendon, f_fibre, f_cl
