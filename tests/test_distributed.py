@@ -249,7 +249,7 @@ def test_host_device_flags_keep_collectives_waiting_and_the_users_device_count()
     proc = delayed_collective(0.0, None)
     assert proc.returncode == 0, proc.stderr
     assert "--xla_force_host_platform_device_count=2" in proc.stdout
-    assert "--xla_cpu_collective_call_terminate_timeout_seconds=86400" in proc.stdout
+    assert "--xla_cpu_collective_call_terminate_timeout_seconds=600" in proc.stdout
     assert "OUT [0.0, 3.0, 1.0, 4.0]" in proc.stdout  # rows 2, 3 get device 1's +1
     proc = delayed_collective(0.0, "--xla_force_host_platform_device_count=1")  # the user's
     assert proc.returncode == 0, proc.stderr

@@ -55,11 +55,12 @@ def _parser() -> argparse.ArgumentParser:
 
 
 # XLA aborts the process when the host devices' threads meet a collective more than a minute
-# apart (warned at 20 s, killed 40 s later), which a machine busy with other work causes: a
-# search waits for its slowest device instead.
+# apart (warned at 20 s, killed 40 s later). On a machine busy with other work that happens to a
+# healthy search; a search whose device is stuck for good is still stopped, after 10 minutes, and
+# resumes from its checkpoint (`--resume`).
 COLLECTIVE_WAIT_S = {
-    "xla_cpu_collective_call_warn_stuck_timeout_seconds": 600,
-    "xla_cpu_collective_call_terminate_timeout_seconds": 24 * 3600,
+    "xla_cpu_collective_call_warn_stuck_timeout_seconds": 120,
+    "xla_cpu_collective_call_terminate_timeout_seconds": 600,
 }
 
 
