@@ -1,6 +1,7 @@
 # The main job: the search from the literature set alone. A map of gaits over speed x step length
-# at 3 gait cycles, then one at 10 from its cells, then economy and robustness at human speed from
-# the map's best cells, then the final pick at half the time step. Every key left out has its
+# at 3 gait cycles, then one at 10 from its cells, then walkers at human speed from three start
+# speeds around the map's best cells, economy by CMA-ES, a last stage at the reported time step,
+# and the final pick at half of it. Every key left out has its
 # built-in default (docs/configuration.md); the results are in docs/results.md.
 #   python -m walkopt.search configs/default.yaml
 problem: walking
@@ -36,27 +37,36 @@ stages:
       starts: 256
       init_std: 0.02
       iso_std: 0.01
-  - name: walk                # human speed, around the 10-cycle map's 16 best cells, still at 1 ms
+  - name: walk                # human speed from three start speeds, around the map's 16 best cells
     simulation:
       timestep_s: 0.001
+      start_speed_factors: [0.95, 1.0, 1.05]
     ga:
       generations: 10
       init_std: 0.02
       mutation_std: 0.02
       starts: 16
-  - name: speed               # economy at human speed, at the reported time step (0.5 ms)
+  - name: economy             # CMA-ES from the walk stage's best, the same cost, still at 1 ms
+    simulation:
+      timestep_s: 0.001
+      start_speed_factors: [0.95, 1.0, 1.05]
     ga:
-      generations: 12
-      init_std: 0.01
+      algorithm: CMA_ES
+      population: 64
+      generations: 40
+      init_std: 0.005
       mutation_std: 0.01
       starts: 4
-  - name: robust              # the same cost from the worst of three start speeds
+  - name: robust              # the same cost at the reported time step (0.5 ms)
     simulation:
       start_speed_factors: [0.95, 1.0, 1.05]
     ga:
-      generations: 6
-      init_std: 0.005
-      mutation_std: 0.01
+      algorithm: CMA_ES
+      population: 64
+      generations: 4
+      init_std: 0.002
+      mutation_std: 0.003
+      starts: 4
 refine:
   method: none
 pick:

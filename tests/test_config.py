@@ -37,15 +37,17 @@ def write(tmp_path: Path, text: str) -> Path:
 def test_default_yaml_is_the_search_from_the_literature_set():
     cfg = load_config(ROOT / "configs" / "default.yaml")
     stages = cfg.stage_configs()
-    assert [name for name, _ in stages] == ["discover", "map", "walk", "speed", "robust"]
+    assert [name for name, _ in stages] == ["discover", "map", "walk", "economy", "robust"]
     assert [cfg.stage_kind(i) for i in range(5)] == ["discovery", "discovery"] + ["ga"] * 3
     first, second, last = stages[0][1], stages[1][1], stages[-1][1]
+    assert [c.ga.algorithm for _, c in stages[2:]] == ["SAMR_GA", "CMA_ES", "CMA_ES"]
     assert first.ga.start == "literature"  # nothing found by an earlier search
     assert (first.simulation.gait_cycles, second.simulation.gait_cycles) == (3, 10)
     assert first.cost.speed_range_m_s is None and second.cost.speed_range_m_s is None
     assert second.discovery.starts >= 256  # every cell of the first map (16 x 16)
-    assert [c.simulation.timestep_s for _, c in stages] == [0.001] * 3 + [0.0005] * 2
-    assert len(last.simulation.start_speed_factors) == 3  # robust: the worst of three starts
+    assert [c.simulation.timestep_s for _, c in stages] == [0.001] * 4 + [0.0005]
+    # the stages at human speed score each candidate from the worst of three starts
+    assert all(len(c.simulation.start_speed_factors) == 3 for _, c in stages[2:])
     assert last.cost.speed_range_m_s == (1.1, 1.4)
     assert cfg.output.dir == str(ROOT / "runs" / "default")  # ../runs/default from configs/
     polish = load_config(ROOT / "configs" / "polish.yaml")  # the previous main job
