@@ -27,7 +27,7 @@ ga:
   init_std: 0.1
   starts: 1
   elite_ratio: 0.25
-  seed: 0
+  seed: 1
 stages:
 - name: discover
   kind: discovery
@@ -43,6 +43,7 @@ stages:
     generations: 30
     init_std: 0.15
     iso_std: 0.03
+    seed: 1
 - name: map
   kind: discovery
   simulation:
@@ -56,10 +57,15 @@ stages:
     starts: 256
     init_std: 0.02
     iso_std: 0.01
+    seed: 1
 - name: walk
   kind: ga
   simulation:
     timestep_s: 0.001
+    start_speed_factors:
+    - 0.95
+    - 1.0
+    - 1.05
   cost: {}
   ga:
     generations: 10
@@ -67,13 +73,20 @@ stages:
     mutation_std: 0.02
     starts: 16
   discovery: {}
-- name: speed
+- name: economy
   kind: ga
-  simulation: {}
+  simulation:
+    timestep_s: 0.001
+    start_speed_factors:
+    - 0.95
+    - 1.0
+    - 1.05
   cost: {}
   ga:
-    generations: 12
-    init_std: 0.01
+    algorithm: CMA_ES
+    population: 64
+    generations: 40
+    init_std: 0.005
     mutation_std: 0.01
     starts: 4
   discovery: {}
@@ -86,9 +99,12 @@ stages:
     - 1.05
   cost: {}
   ga:
-    generations: 6
-    init_std: 0.005
-    mutation_std: 0.01
+    algorithm: CMA_ES
+    population: 64
+    generations: 4
+    init_std: 0.002
+    mutation_std: 0.003
+    starts: 4
   discovery: {}
 discovery:
   descriptors:
@@ -108,6 +124,7 @@ discovery:
   init_std: 0.1
   iso_std: 0.02
   line_std: 0.2
+  walker_share: 0.0
   starts: 1
   seed: 0
 refine:
@@ -127,7 +144,7 @@ pick:
   half_timestep_tolerance: 0.02
   restarts: 1
 output:
-  dir: /work/main/runs/default
+  dir: /work/runs3/seed1
   overwrite: false
 devices:
   count: 0
