@@ -43,9 +43,7 @@ def archive_points(cfg, seed: int, maps: str | None) -> tuple[np.ndarray, float]
         path = Path(maps.format(seed=seed))
         with path.open(newline="") as f:
             rows = list(csv.DictReader(f))[:HANDED_ON]
-        x = [
-            params.to_normalized(params.from_map_row(r, f"{path}: cell {r['cell']}")) for r in rows
-        ]
+        x = [params.to_normalized(params.from_map_row(r, path)) for r in rows]
         return np.asarray(x, np.float32), 0.0
     d = cfg.discovery.model_copy(update={"seed": seed})
     cfg = cfg.model_copy(update={"discovery": d})

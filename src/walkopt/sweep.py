@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
 
         cells = columns(rows, args.low, args.high)
         points = {
-            r["cell"]: params.from_map_row(r, f"map {run / 'map.csv'}: cell {r['cell']}")
+            r["cell"]: params.from_map_row(r, run / "map.csv")
             for members in cells.values()
             for r in members[: args.tries]
         }

@@ -360,12 +360,13 @@ def from_map(path: str | Path, cell: int) -> np.ndarray:
         raise ParamsError(f"cannot read {where}: {getattr(e, 'strerror', None) or e}") from None
     if row is None:
         raise ParamsError(f"{where} has no cell {cell}")
-    return from_map_row(row, f"{where}: cell {cell}")
+    return from_map_row(row, path)
 
 
-def from_map_row(row: Mapping[str, str | None], where: str) -> np.ndarray:
-    """The physical parameters of a map.csv row already read (its named columns); `where` names
-    the row in errors."""
+def from_map_row(row: Mapping[str, str | None], path: str | Path) -> np.ndarray:
+    """The physical parameters of a row already read from the map.csv at `path` (its named
+    columns)."""
+    where = f"map {path}: cell {row.get('cell')}"
     doc = _Object()
     for name in NAMES:
         try:

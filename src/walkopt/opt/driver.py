@@ -255,9 +255,10 @@ def _run_stage(
             return False
         states[i], row = stage.step(objective, states[i])
         now = time.perf_counter()
-        row["rollouts_per_s"] = row.pop("rollouts") / max(now - tick, 1e-9)
+        elapsed = max(now - tick, 1e-9)
+        row["rollouts_per_s"] = row.pop("rollouts") / elapsed
         if "simulated_s" in row:  # the objective reports what its rollouts simulated
-            row["sim_s_per_s"] = row.pop("simulated_s") / max(now - tick, 1e-9)
+            row["sim_s_per_s"] = row.pop("simulated_s") / elapsed
         row["wall_s"] = books.wall()
         tick = now
         books.evaluations += row.pop("evaluations")

@@ -10,9 +10,9 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from walkopt.objective import Objective, counts
+from walkopt.objective import COUNTS, Objective, counts
 
-__all__ = ["FALL_COST", "SOLVED_COST", "Objective", "counts", "sanitize"]
+__all__ = ["COUNTS", "FALL_COST", "SOLVED_COST", "Objective", "counts", "sanitize"]
 
 FALL_COST = 1.0e3
 """Cost of a failed evaluation (fall, NaN/Inf); larger than any walking cost of transport."""

@@ -10,6 +10,7 @@ best points on: to the next stage as its start, and to the final pick.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from typing import Any, Protocol
 
 import jax
@@ -17,7 +18,7 @@ import numpy as np
 
 from walkopt.config import Config
 from walkopt.opt import discovery, ga, refine
-from walkopt.opt.objective import Objective
+from walkopt.opt.objective import COUNTS, Objective
 from walkopt.opt.pick import Candidate
 
 
@@ -51,6 +52,16 @@ def history_row(stage: str, iteration: int, rollouts: int, evaluations: int, **v
         "rollouts": rollouts,
         "evaluations": evaluations,
     }
+
+
+def counted_row(
+    stage: str, iteration: int, candidates: int, counted: Mapping[str, float], **values: Any
+) -> dict:
+    """The history row of a step that scored `candidates`, with the rollouts and simulated seconds
+    the objective counted for them (`COUNTS` of `counted`), where it counts them."""
+    simulated = {"simulated_s": counted["simulated_s"]} if "simulated_s" in counted else {}
+    rollouts = round(counted.get("rollouts", candidates))
+    return history_row(stage, iteration, rollouts, candidates, **simulated, **values)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,12 +103,11 @@ class GAStage:
         state, info = ga.generation(state, objective.evaluate)
         state = jax.block_until_ready(state)
         population = self.cfg.ga.population
-        row = history_row(
+        row = counted_row(
             self.name,
             int(state.generation),
-            round(info.get("rollouts", population)),
             population,
-            **({"simulated_s": info["simulated_s"]} if "simulated_s" in info else {}),
+            info,
             best_cost=float(info["best_cost"]),
             median_cost=float(info["median_cost"]),
             frac_walked=float(info["frac_walked"]),
@@ -168,9 +178,10 @@ class DiscoveryStage:
         self, objective: Objective, state: discovery.DiscoveryState
     ) -> tuple[discovery.DiscoveryState, dict]:
         state, row = discovery.generation(objective, self.cfg, state)
-        batch = self.cfg.discovery.batch
-        rollouts = round(row.pop("rollouts", batch))
-        return state, history_row(self.name, state.generation, rollouts, batch, **row)
+        counted = {k: row.pop(k) for k in COUNTS if k in row}
+        return state, counted_row(
+            self.name, state.generation, self.cfg.discovery.batch, counted, **row
+        )
 
     def done(self, state: discovery.DiscoveryState) -> bool:
         return state.generation >= self.cfg.discovery.generations
