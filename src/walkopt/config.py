@@ -29,7 +29,14 @@ from pydantic import (
 )
 
 from walkopt import files, yaml12
-from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS, MAX_DT, MIN_DT
+from walkopt.model.vocab import (
+    DEFAULT_DT,
+    DEFAULT_HEIGHT,
+    DEFAULT_MASS,
+    HIP_CONTROLLERS,
+    MAX_DT,
+    MIN_DT,
+)
 
 
 def _list_as_tuple(value: Any) -> Any:
@@ -82,6 +89,14 @@ class Simulation(_Section):
         if not all(0.5 <= f <= 1.5 for f in v):
             raise ValueError("every start speed factor must be in [0.5, 1.5]")
         return v
+
+
+class Control(_Section):
+    """The controllers' choices: `hip` picks the hip muscles' control law (docs/model.md, control):
+    `paper`, the paper's PD laws (eq. 4-5, 19 parameters), or `reflex`, stance balance gated by
+    leg load and swing reflexes after Geyer & Herr 2010 (20 parameters, no default set)."""
+
+    hip: Literal[HIP_CONTROLLERS] = "paper"  # type: ignore[valid-type]
 
 
 class GA(_Section):
@@ -286,6 +301,7 @@ class Config(_Section):
     problem: Literal["walking", "sphere", "rastrigin"] = "walking"
     subject: Subject = Subject()
     simulation: Simulation = Simulation()
+    control: Control = Control()
     cost: Cost = Cost()
     ga: GA = GA()
     stages: Annotated[tuple[SearchStage, ...], BeforeValidator(_list_as_tuple)] = Field(
@@ -333,6 +349,11 @@ class Config(_Section):
                     f"{self.problem} problem (walking: {', '.join(WALKING_DESCRIPTORS)}; test "
                     "problems: coordinate_0, coordinate_1)"
                 )
+        if self.control.hip != "paper" and stages[0][1].ga.start == "default":
+            raise ValueError(
+                f"ga.start: 'default' is the paper controller's walking set; control.hip: "
+                f"{self.control.hip} has none (start from 'literature' or a parameter file)"
+            )
         last = stages[-1][1]  # = self.last_stage(), without merging the stages again
         if self.refine.top_k > last.ga.population:
             raise ValueError(
@@ -414,6 +435,8 @@ class Config(_Section):
         """Hash of everything that determines the results: all but `output`, and the content of
         the parameter file the search starts from (None when it cannot be read)."""
         doc = self.model_dump(exclude={"output"})
+        if self.control == Control():  # the fingerprints of runs from before `control` existed
+            del doc["control"]
         start = self.start()
         if start.endswith(".json"):
             try:

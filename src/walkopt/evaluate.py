@@ -141,12 +141,13 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         cfg = config_mod.load_config(args.config) if args.config else config_mod.parse_config({})
+        sp = params.space(cfg.control.hip)
         physical = (
-            params.from_map(args.map, args.cell)
+            params.from_map(args.map, args.cell, sp)
             if args.map is not None
-            else params.load_json(args.params)
+            else params.load_json(args.params, sp)
             if args.params
-            else params.defaults()
+            else sp.defaults()
         )
     except (config_mod.ConfigError, params.ParamsError) as e:
         return cli.fail(PROG, str(e))
@@ -157,8 +158,8 @@ def main(argv: list[str] | None = None) -> int:
     from walkopt.walking import objective as walking
 
     # the point evaluated is `physical`: the config's ga.start is not read
-    obj = walking.walking_objective(cfg.last_stage().with_start("default"))
-    x = np.asarray(params.to_normalized(physical), np.float32)
+    obj = walking.walking_objective(cfg.last_stage().with_start("literature"))
+    x = np.asarray(sp.to_normalized(physical), np.float32)
     m = obj.describe(x)
     print(json.dumps(m) if args.json else _text(m))
     if args.trace is not None:

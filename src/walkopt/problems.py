@@ -25,7 +25,9 @@ def make_objective(cfg: Config) -> Objective:
         return walking.walking_objective(cfg)
     objective = synthetic.sphere() if cfg.problem == "sphere" else synthetic.rastrigin()
     if objective.dim == params.DIM:
-        objective = dataclasses.replace(objective, save=walking.save, parameters=walking.parameters)
+        objective = dataclasses.replace(
+            objective, save=params.PAPER.save, parameters=params.PAPER.named
+        )
     if not cfg.ga.start.endswith(".json"):
         return objective
     x0 = np.asarray(params.to_normalized(params.load_json(cfg.ga.start)), np.float32)

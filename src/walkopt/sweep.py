@@ -77,11 +77,10 @@ def read_done(path: Path) -> list[dict]:
     return rows if tuple(reader.fieldnames or ()) == COLUMNS else []
 
 
-def verify(objective, physical: np.ndarray) -> dict:
-    """The pick's check of one walker (physical parameters): its tables at dt and dt / 2."""
-    from walkopt.model import params
-
-    return objective.check(np.asarray(params.to_normalized(physical), np.float32))
+def verify(objective, space, physical: np.ndarray) -> dict:
+    """The pick's check of one walker (physical parameters of `space`): its tables at dt and
+    dt / 2."""
+    return objective.check(np.asarray(space.to_normalized(physical), np.float32))
 
 
 def row(center: float, r: dict, tried: int, check: dict) -> dict:
@@ -114,9 +113,10 @@ def main(argv: list[str] | None = None) -> int:
         rows = read_map(run / "map.csv")
         from walkopt.model import params
 
+        sp = params.space(cfg.control.hip)
         cells = columns(rows, args.low, args.high)
         points = {
-            r["cell"]: params.from_map_row(r, run / "map.csv")
+            r["cell"]: params.from_map_row(r, run / "map.csv", sp)
             for members in cells.values()
             for r in members[: args.tries]
         }
@@ -125,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
     from walkopt.opt import runs
     from walkopt.walking import objective as walking
 
-    last = cfg.last_stage().with_start("default")
+    last = cfg.last_stage().with_start("literature")
     nominal = last.model_copy(
         update={
             "simulation": last.simulation.model_copy(update={"start_speed_factors": (1.0,)}),
@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         if center in finished:
             continue
         for tried, r in enumerate(members[: args.tries], 1):
-            check = verify(objective, points[r["cell"]])
+            check = verify(objective, sp, points[r["cell"]])
             if check["converged"]:
                 break
         got = row(center, r, tried, check)

@@ -49,7 +49,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 from flax import struct
 
-from walkopt.model.muscle import S_MIN
+from walkopt.model.muscle import HEX, HFL, S_MIN
 from walkopt.model.params import Params
 from walkopt.model.simconfig import SimConfig
 from walkopt.model.tangent import with_tangent
@@ -264,6 +264,47 @@ def hip_stimulation(
     if weight is not None:
         u = with_tangent(u, weight * (u_hat - u_thigh))
     return jnp.clip(cc.s0 - u, S_MIN, S_MAX), jnp.clip(cc.s0 + u, S_MIN, S_MAX)
+
+
+@struct.dataclass
+class ReflexState:
+    """The reflex hip controller's memory (`control.hip: reflex`)."""
+
+    delay: Delay  # [n, 2, 2] per leg: HFL fibre length (m), HEX fibre force (N)
+    lean_to: jnp.ndarray  # [2] the delayed HAT pitch at each leg's last toe off (rad)
+
+
+def reflex_hip_stimulation(
+    hip_state: jnp.ndarray,
+    hat: jnp.ndarray,
+    load: jnp.ndarray,
+    muscles: jnp.ndarray,
+    lean_to: jnp.ndarray,
+    p: Params,
+    cc: ControlConstants,
+    weight: jnp.ndarray | None = None,
+) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Reflex hip control after Geyer & Herr 2010 (docs/model.md) -> (S_HFL, S_HEX) per leg.
+
+    Hip state 2 (stance): eq. 4's HAT PD u scaled by the leg's load, g = min(1, F_leg / BW)
+    (`load`, [2]): S_HEX = S0 + g u, S_HFL = S0 - g u. Hip state 1 (swing):
+    S_HFL = S0 + k_lean (theta_TO - theta_h_ref) + g_hfl (l_HFL / l_opt - l_off_hfl)^+ and
+    S_HEX = S0 + g_hex F_HEX / F_max, with `muscles` [2, 2] the delayed HFL fibre length (m) and
+    HEX fibre force (N) and theta_TO = `lean_to`. `weight`: the `Switching.weight` carrier of hip
+    state 2 (`model.timing`), if any.
+    """
+    u = (p.kp_h * (hat[0] - p.theta_h_ref) + p.kd_h * hat[1]) * jnp.minimum(load, 1.0)
+    stretch = jnp.maximum(muscles[:, 0] / HFL.l_opt - p.l_off_hfl, 0.0)
+    swing_hfl = cc.s0 + p.k_lean * (lean_to - p.theta_h_ref) + p.g_hfl * stretch
+    swing_hex = cc.s0 + p.g_hex * muscles[:, 1] / HEX.f_max
+    stance = hip_state == 2
+    out = []
+    for on, off in ((cc.s0 - u, swing_hfl), (cc.s0 + u, swing_hex)):
+        s = jnp.where(stance, on, off)
+        if weight is not None:
+            s = with_tangent(s, weight * (on - off))
+        out.append(jnp.clip(s, S_MIN, S_MAX))
+    return out[0], out[1]
 
 
 def ankle_pd(

@@ -1,28 +1,23 @@
-"""The 19 optimized parameters of the model (Endo & Herr, section II.C), each declared once.
+"""The optimized parameters of the model (Endo & Herr, section II.C), each declared once.
 
-Every parameter has a name, unit, two values, bounds, scale and source. Optimizers see a normalized
-vector x in [0, 1]^19: log-scaled between the bounds for stiffnesses and gains, linear for angles and
-lengths. `to_physical` / `to_normalized` map both ways; `save_json` / `load_json` keep names and units.
+Every parameter has a name, unit, two values, bounds, scale, source and, for the hip's swing laws,
+the hip controller it belongs to (`control.hip`). A `Space` is one controller's parameters: the
+paper's 19 (`PAPER`, whose names the module-level functions use) or the reflex controller's 20
+(the thigh PD's three replaced by four swing reflex gains). Optimizers see a normalized vector x in
+[0, 1]^dim; `Space.to_physical` / `to_normalized` map both ways; `save_json` / `load_json` keep
+names and units.
 
-Two parameter sets:
-- `literature()`: literature values where the literature has one (Geyer & Herr 2010, "GH2010") and
-  reasoned hand choices otherwise (`source` says which): the series-tendon stiffness of each muscle
-  is the secant stiffness of Geyer's nonlinear tendon at F_max (F_max / (eps_ref l_slack), eps_ref =
-  0.04, F_max as in `muscle`), the rotational clutch springs are sized from human quasi-stiffness in
-  walking (stance knee ~ 4 N*m/rad/kg, Shamaei et al. 2013), and the swing references from Winter's
-  angles at heel strike. The GA starts around it (`ga.start`). It takes 1 step and falls at 0.91 s;
-  hand tuning (one parameter at a time over 15 of them) reached 3 steps at most.
-- `defaults()`: the shipped walking set, what `walkopt.evaluate` runs and where the default job
-  starts. It is the most economical walker that the search found on the previous model (the
-  two-stage speed-band search, docs/results.md) rounded to three significant figures. On the
-  energy-true model it walks the 10 gait cycles from all 21 start speeds in [0.95, 1.05], at
-  1.04 m/s with c_mt 0.072 (docs/results.md).
+Two parameter sets: `literature` (Geyer & Herr 2010, "GH2010", where it has a value, reasoned hand
+choices otherwise: `source` says which; the search starts there) and `defaults`, the paper
+controller's shipped walking set (docs/results.md, "The walking default set"). The reflex
+controller has no default set.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import json
 import math
 from collections.abc import Mapping
@@ -34,6 +29,7 @@ from flax import struct
 from jax import Array
 
 from walkopt import files
+from walkopt.model.vocab import HIP_CONTROLLERS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,9 +44,10 @@ class Parameter:
     upper: float
     log: bool
     source: str
+    hip: str | None = None  # the hip controller (`control.hip`) it belongs to; None: both
 
 
-PARAMETERS: tuple[Parameter, ...] = (
+DECLARED: tuple[Parameter, ...] = (
     # -- nine spring constants ---------------------------------------------------------------
     Parameter(
         "k_hfl_se",
@@ -189,9 +186,18 @@ PARAMETERS: tuple[Parameter, ...] = (
         20.0,
         True,
         "thigh PD k_p: hand choice near GH2010's HAT gain",
+        "paper",
     ),
     Parameter(
-        "kd_t", "s/rad", 0.2, 0.0336, 0.01, 2.0, True, "thigh PD k_d: hand choice, as GH2010's HAT"
+        "kd_t",
+        "s/rad",
+        0.2,
+        0.0336,
+        0.01,
+        2.0,
+        True,
+        "thigh PD k_d: hand choice, as GH2010's HAT",
+        "paper",
     ),
     Parameter(
         "theta_t_ref",
@@ -202,26 +208,63 @@ PARAMETERS: tuple[Parameter, ...] = (
         0.8,
         False,
         "swing thigh reference, forward of vertical: Winter hip flexion at heel strike ~20-25 deg",
+        "paper",
+    ),
+    # -- hip: swing reflexes of the reflex controller (`control.hip: reflex`) -----------------
+    Parameter(
+        "k_lean",
+        "1/rad",
+        1.15,
+        math.nan,
+        0.01,
+        10.0,
+        True,
+        "swing HFL gain on the HAT lean at toe off, GH2010 k_lean (SCONE GH2010)",
+        "reflex",
+    ),
+    Parameter(
+        "g_hfl",
+        "1",
+        0.35,
+        math.nan,
+        0.01,
+        10.0,
+        True,
+        "swing HFL length feedback gain per l_opt, GH2010 G_HFL (SCONE GH2010; 0.5 in GH's file)",
+        "reflex",
+    ),
+    Parameter(
+        "l_off_hfl",
+        "1",
+        0.60,
+        math.nan,
+        0.3,
+        1.5,
+        False,
+        "swing HFL length feedback offset in l_opt, GH2010 l_off,HFL (SCONE; 0.65 in GH's file)",
+        "reflex",
+    ),
+    Parameter(
+        "g_hex",
+        "1",
+        0.4,
+        math.nan,
+        0.01,
+        5.0,
+        True,
+        "swing HEX positive force feedback gain per F_max, GH2010 G_GLU (SCONE; 0.5 in GH's file)",
+        "reflex",
     ),
 )
-
-NAMES: tuple[str, ...] = tuple(p.name for p in PARAMETERS)
-DIM = len(PARAMETERS)
-INDEX = {name: i for i, name in enumerate(NAMES)}
-
-_LO = np.array([p.lower for p in PARAMETERS])
-_HI = np.array([p.upper for p in PARAMETERS])
-_LOG = np.array([p.log for p in PARAMETERS])
-_A = np.where(_LOG, np.log(np.where(_LOG, _LO, 1.0)), _LO)
-_B = np.where(_LOG, np.log(np.where(_LOG, _HI, 1.0)), _HI)
 
 
 @struct.dataclass
 class Params:
-    """The physical parameters as named fields (units and sources in `PARAMETERS`).
+    """The physical parameters as named fields (units and sources in `DECLARED`).
 
-    The stages read parameters by field; `from_vector` maps the optimizers' flat vector (in
-    `NAMES` order) onto the fields, so the order lives in one place.
+    The stages read parameters by field; `from_vector` maps an optimizer's flat vector (in its
+    `Space`'s order) onto the fields, so the order lives in one place. The fields of the other hip
+    controller are None.
     """
 
     k_hfl_se: Array
@@ -240,53 +283,122 @@ class Params:
     kp_h: Array
     kd_h: Array
     theta_h_ref: Array
-    kp_t: Array
-    kd_t: Array
-    theta_t_ref: Array
+    kp_t: Array | None = None
+    kd_t: Array | None = None
+    theta_t_ref: Array | None = None
+    k_lean: Array | None = None
+    g_hfl: Array | None = None
+    l_off_hfl: Array | None = None
+    g_hex: Array | None = None
 
     @classmethod
-    def from_vector(cls, p: Array) -> Params:
-        """Physical vector [..., 19] in `NAMES` order -> named fields."""
+    def from_vector(cls, p: Array, space: Space | None = None) -> Params:
+        """Physical vector [..., dim] in the order of `space` (default: the paper's) -> fields."""
         p = jnp.asarray(p)
-        return cls(**{name: p[..., i] for i, name in enumerate(NAMES)})
+        names = (space or PAPER).names
+        return cls(**{name: p[..., i] for i, name in enumerate(names)})
 
 
 class ParamsError(ValueError):
     """A parameter file or vector that cannot be used (missing name, out of bounds, unreadable)."""
 
 
-def to_physical(x: jnp.ndarray) -> jnp.ndarray:
-    """Normalized [0, 1]^19 -> physical values (log or linear between the bounds); broadcasts."""
-    y = _A + jnp.asarray(x) * (_B - _A)
-    return jnp.where(_LOG, jnp.exp(y), y)
+@dataclasses.dataclass(frozen=True, eq=False)
+class Space:
+    """The optimized parameters of one hip controller and their normalized box [0, 1]^dim: log-
+    scaled between the bounds for stiffnesses and gains, linear for angles and lengths."""
+
+    hip: str
+    parameters: tuple[Parameter, ...]
+
+    @functools.cached_property
+    def names(self) -> tuple[str, ...]:
+        """The parameters' names in vector order."""
+        return tuple(p.name for p in self.parameters)
+
+    @property
+    def dim(self) -> int:
+        """How many parameters are optimized."""
+        return len(self.parameters)
+
+    @functools.cached_property
+    def index(self) -> dict[str, int]:
+        """Each name's place in the vector."""
+        return {name: i for i, name in enumerate(self.names)}
+
+    @functools.cached_property
+    def _box(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(a, b, log): each coordinate maps [0, 1] onto [a, b], in log space where `log`."""
+        lo, hi = (np.array([getattr(p, k) for p in self.parameters]) for k in ("lower", "upper"))
+        log = np.array([p.log for p in self.parameters])
+        a = np.where(log, np.log(np.where(log, lo, 1.0)), lo)
+        b = np.where(log, np.log(np.where(log, hi, 1.0)), hi)
+        return a, b, log
+
+    def to_physical(self, x: jnp.ndarray) -> jnp.ndarray:
+        """Normalized [0, 1]^dim -> physical values (log or linear between the bounds)."""
+        a, b, log = self._box
+        y = a + jnp.asarray(x) * (b - a)
+        return jnp.where(log, jnp.exp(y), y)
+
+    def to_normalized(self, p: jnp.ndarray) -> jnp.ndarray:
+        """Physical values -> normalized [0, 1]^dim (inverse of `to_physical`)."""
+        a, b, log = self._box
+        p = jnp.asarray(p)
+        y = jnp.where(log, jnp.log(jnp.where(log, p, 1.0)), p)
+        return (y - a) / (b - a)
+
+    def literature(self) -> np.ndarray:
+        """The literature physical parameter vector (where the search starts by default)."""
+        return np.array([p.literature for p in self.parameters])
+
+    def defaults(self) -> np.ndarray:
+        """The shipped walking set; only the paper's controller has one."""
+        if self.hip != "paper":
+            raise ParamsError(
+                f"control.hip: {self.hip} has no default parameter set: start from 'literature' "
+                "or a parameter file"
+            )
+        return np.array([p.default for p in self.parameters])
+
+    def params(self, p: Array) -> Params:
+        """Physical vector [..., dim] -> `Params`."""
+        return Params.from_vector(p, self)
+
+    def save(self, path: str | Path, x: np.ndarray) -> None:
+        """Write the point x (in the box) as a parameter file of its physical values."""
+        save_json(path, np.asarray(self.to_physical(x)), self)
+
+    def named(self, x: np.ndarray) -> dict[str, float]:
+        """The point x (in the box) as its named physical values."""
+        return dict(zip(self.names, np.asarray(self.to_physical(x), float).tolist(), strict=True))
 
 
-def to_normalized(p: jnp.ndarray) -> jnp.ndarray:
-    """Physical values -> normalized [0, 1]^19 (inverse of `to_physical`); broadcasts."""
-    p = jnp.asarray(p)
-    y = jnp.where(_LOG, jnp.log(jnp.where(_LOG, p, 1.0)), p)
-    return (y - _A) / (_B - _A)
+SPACES = {
+    hip: Space(hip, tuple(p for p in DECLARED if p.hip in (None, hip))) for hip in HIP_CONTROLLERS
+}
+PAPER = SPACES["paper"]
+"""The paper's 19 parameters; the module-level names below are its."""
+PARAMETERS, NAMES, DIM, INDEX = PAPER.parameters, PAPER.names, PAPER.dim, PAPER.index
+to_physical, to_normalized = PAPER.to_physical, PAPER.to_normalized
+defaults, literature = PAPER.defaults, PAPER.literature
+_HIP_OF = {p.name: p.hip for p in DECLARED}
 
 
-def defaults() -> np.ndarray:
-    """The default (walking) physical parameter vector."""
-    return np.array([p.default for p in PARAMETERS])
+def space(hip: str) -> Space:
+    """The parameter space of hip controller `hip` (`HIP_CONTROLLERS`)."""
+    return SPACES[hip]
 
 
-def literature() -> np.ndarray:
-    """The literature physical parameter vector (where the search starts by default)."""
-    return np.array([p.literature for p in PARAMETERS])
-
-
-def save_json(path: str | Path, physical: np.ndarray) -> None:
+def save_json(path: str | Path, physical: np.ndarray, sp: Space = PAPER) -> None:
     """Write a parameter file atomically: names, units, values (physical), the normalized vector."""
     physical = np.asarray(physical, dtype=float)
     doc = {
         "parameters": [
             {"name": p.name, "unit": p.unit, "value": float(v), "lower": p.lower, "upper": p.upper}
-            for p, v in zip(PARAMETERS, physical, strict=True)
+            for p, v in zip(sp.parameters, physical, strict=True)
         ],
-        "normalized": [float(v) for v in np.asarray(to_normalized(physical))],
+        "normalized": [float(v) for v in np.asarray(sp.to_normalized(physical))],
     }
     files.write_json(Path(path), doc)
 
@@ -313,8 +425,8 @@ def _short(value: object) -> str:
 _ENTRY_KEYS = ("name", "unit", "value", "lower", "upper")  # what save_json writes per parameter
 
 
-def load_json(path: str | Path) -> np.ndarray:
-    """Read a parameter file -> physical vector; the file names each of the 19 parameters once.
+def load_json(path: str | Path, sp: Space = PAPER) -> np.ndarray:
+    """Read a parameter file -> physical vector; the file names each parameter of `sp` once.
 
     Accepts the format of `save_json` (a "parameters" list of {name, unit, value, lower, upper}
     objects; a unit, if given, must be the parameter's declared unit) or a flat {name: value}
@@ -323,7 +435,7 @@ def load_json(path: str | Path) -> np.ndarray:
     or is out of bounds, a wrong unit.
     """
     where = f"parameter file {path}"
-    return from_doc(_read_json(path, where), where)
+    return from_doc(_read_json(path, where), where, sp)
 
 
 def _read_json(path: str | Path, where: str) -> _Object:
@@ -350,7 +462,7 @@ def _read_json(path: str | Path, where: str) -> _Object:
     return doc
 
 
-def from_map(path: str | Path, cell: int) -> np.ndarray:
+def from_map(path: str | Path, cell: int, sp: Space = PAPER) -> np.ndarray:
     """The physical parameters of one cell of a discovery stage's map.csv (its named columns)."""
     where = f"map {path}"
     try:
@@ -360,59 +472,64 @@ def from_map(path: str | Path, cell: int) -> np.ndarray:
         raise ParamsError(f"cannot read {where}: {getattr(e, 'strerror', None) or e}") from None
     if row is None:
         raise ParamsError(f"{where} has no cell {cell}")
-    return from_map_row(row, path)
+    return from_map_row(row, path, sp)
 
 
-def from_map_row(row: Mapping[str, str | None], path: str | Path) -> np.ndarray:
+def from_map_row(row: Mapping[str, str | None], path: str | Path, sp: Space = PAPER) -> np.ndarray:
     """The physical parameters of a row already read from the map.csv at `path` (its named
     columns)."""
     where = f"map {path}: cell {row.get('cell')}"
     doc = _Object()
-    for name in NAMES:
+    for name in sp.names:
         try:
             doc[name] = float(row[name])
         except (KeyError, TypeError, ValueError):
             raise ParamsError(f"{where} has no number in column {name!r}") from None
-    return from_doc(doc, where)
+    return from_doc(doc, where, sp)
 
 
-def from_doc(doc: _Object, where: str) -> np.ndarray:
+def from_doc(doc: _Object, where: str, sp: Space = PAPER) -> np.ndarray:
     """A parameter document (see `load_json`) -> physical vector; `where` names it in errors."""
     if "parameters" in doc:  # the format of save_json
-        given = _listed_entries(doc, where)
+        given = _listed_entries(doc, where, sp)
     else:  # a flat {name: value} object
         if doc.repeated:
             raise ParamsError(f"{where}: {doc.repeated[0]!r} is given more than once")
-        given = [(_known(name, where), value, {}) for name, value in doc.items()]
+        given = [(_known(name, where, sp), value, {}) for name, value in doc.items()]
 
-    out = defaults()
+    out = np.full(sp.dim, np.nan)
     seen: set[str] = set()
     for name, value, entry in given:
         at = f"{where}: {name!r}"
         if name in seen:
             raise ParamsError(f"{at} is given more than once")
         seen.add(name)
-        out[INDEX[name]] = _checked_value(PARAMETERS[INDEX[name]], value, entry, at)
-    missing = [n for n in NAMES if n not in seen]
+        out[sp.index[name]] = _checked_value(sp.parameters[sp.index[name]], value, entry, at)
+    missing = [n for n in sp.names if n not in seen]
     if missing:
         raise ParamsError(
-            f"{where}: missing {len(missing)} of the {DIM} parameters: {', '.join(missing)}"
+            f"{where}: missing {len(missing)} of the {sp.dim} parameters: {', '.join(missing)}"
         )
     if "normalized" in doc:
-        _check_normalized(doc["normalized"], out, where)
+        _check_normalized(doc["normalized"], out, where, sp)
     return out
 
 
-def _known(name: object, at: str) -> str:
-    """A parameter name of the model, checked (`at` names its place in errors)."""
+def _known(name: object, at: str, sp: Space) -> str:
+    """A parameter name of `sp`, checked (`at` names its place in errors)."""
     if not isinstance(name, str):
         raise ParamsError(f"{at}: a parameter name must be a string, got {_short(name)}")
-    if name not in INDEX:
+    if name in _HIP_OF and name not in sp.index:
+        raise ParamsError(
+            f"{at}: {name!r} is a parameter of control.hip: {_HIP_OF[name]}, not {sp.hip} "
+            "(a file of the other hip controller?)"
+        )
+    if name not in sp.index:
         raise ParamsError(f"{at}: unknown parameter {name!r}")
     return name
 
 
-def _listed_entries(doc: _Object, where: str) -> list[tuple[str, object, dict]]:
+def _listed_entries(doc: _Object, where: str, sp: Space) -> list[tuple[str, object, dict]]:
     """(name, value, the entry) in file order from a document in the format of save_json."""
     extra = [k for k in doc if k not in ("parameters", "normalized")]
     if doc.repeated:
@@ -422,16 +539,18 @@ def _listed_entries(doc: _Object, where: str) -> list[tuple[str, object, dict]]:
     entries = doc["parameters"]
     if not isinstance(entries, list):
         raise ParamsError(f"{where}: 'parameters' must be a list of objects")
-    return [_entry(entry, f"{where}: parameters[{i}]", where) for i, entry in enumerate(entries)]
+    return [
+        _entry(entry, f"{where}: parameters[{i}]", where, sp) for i, entry in enumerate(entries)
+    ]
 
 
-def _entry(entry: object, at: str, where: str) -> tuple[str, object, dict]:
+def _entry(entry: object, at: str, where: str, sp: Space) -> tuple[str, object, dict]:
     """One checked entry of a save_json document's 'parameters' list: (name, value, entry)."""
     if not isinstance(entry, dict):
         raise ParamsError(f"{at} must be an object, got {_short(entry)}")
     if "name" not in entry:
         raise ParamsError(f"{at} has no 'name'")
-    name = _known(entry["name"], at)
+    name = _known(entry["name"], at, sp)
     at = f"{where}: {name!r}"
     if entry.repeated:
         raise ParamsError(f"{at}: its entry gives {entry.repeated[0]!r} more than once")
@@ -480,13 +599,13 @@ def _number(value: object) -> float | None:
         return math.inf
 
 
-def _check_normalized(listed: object, physical: np.ndarray, where: str) -> None:
+def _check_normalized(listed: object, physical: np.ndarray, where: str, sp: Space) -> None:
     """A file's `normalized` vector must be its values' (a hand-edited value left it behind)."""
     numbers = [_number(v) for v in listed] if isinstance(listed, list) else []
-    if len(numbers) != DIM or any(v is None or not math.isfinite(v) for v in numbers):
-        raise ParamsError(f"{where}: 'normalized' must be a list of {DIM} finite numbers")
-    expected = np.asarray(to_normalized(physical), dtype=float)
-    for p, v, e in zip(PARAMETERS, numbers, expected, strict=True):
+    if len(numbers) != sp.dim or any(v is None or not math.isfinite(v) for v in numbers):
+        raise ParamsError(f"{where}: 'normalized' must be a list of {sp.dim} finite numbers")
+    expected = np.asarray(sp.to_normalized(physical), dtype=float)
+    for p, v, e in zip(sp.parameters, numbers, expected, strict=True):
         if abs(v - e) > NORMALIZED_TOLERANCE:
             raise ParamsError(
                 f"{where}: {p.name!r}: 'normalized' lists {v:.6g} but its value gives {e:.6g}; "

@@ -193,8 +193,7 @@ def actuate(sim: Simulator, x: Step) -> Step:
     w = None if x.switching is None else x.switching.weight  # [2, 3, 5] (`model.timing`)
     w_sol, w_pd, w_hat = (None, None, None) if w is None else (w[:, 0, 2], w[:, 0, 3], w[:, 2, 2])
     s_sol = control.soleus_stimulation(fsm[:, 0], f_sol_d, p.g_ap, cc, w_sol)
-    hat_d, thigh_d = hip_d[:2], hip_d[2:].reshape(2, 2)
-    s_hfl, s_hex = control.hip_stimulation(fsm[:, 2], hat_d, thigh_d, p, cc, w_hat)
+    s_hfl, s_hex, reflex = _hip_stimulation(sim, x, hip_d, f_fibre0, w_hat)
     stim = jnp.stack([s_sol, s_hfl, s_hex], axis=-1)
     act = muscle.activation_step(s.act, stim, dt)
 
@@ -229,7 +228,27 @@ def actuate(sim: Simulator, x: Step) -> Step:
         pe_work=-muscle.f_pe(l_ce, c.l_opt, c.f_max) * (l_ce - s.l_ce),
         be_work=muscle.f_be(l_ce, c.l_opt, c.f_max) * (l_ce - s.l_ce),
     )
-    return x.replace(s=s.replace(act=act, delay_ap=delay_ap, delay_hip=delay_hip), a=a)
+    return x.replace(
+        s=s.replace(act=act, delay_ap=delay_ap, delay_hip=delay_hip, reflex=reflex), a=a
+    )
+
+
+def _hip_stimulation(
+    sim: Simulator, x: Step, hip_d: jnp.ndarray, f_fibre: jnp.ndarray, w: jnp.ndarray | None
+) -> tuple[jnp.ndarray, jnp.ndarray, control.ReflexState | None]:
+    """(S_HFL, S_HEX) of the hip controller `sim.cfg.hip_control` from the delayed hip signals
+    `hip_d` and this step's fibre forces, and the reflex controller's next memory (or None)."""
+    hip_state, hat_d = x.s.gait.fsm[:, 2], hip_d[:2]
+    if sim.cfg.hip_control != "reflex":
+        thigh_d = hip_d[2:].reshape(2, 2)
+        return (*control.hip_stimulation(hip_state, hat_d, thigh_d, x.p, sim.cc, w), None)
+    r = x.s.reflex
+    signals = jnp.stack([x.s.l_ce[:, 1], f_fibre[:, 2]], axis=-1)
+    delay, muscles = control.delay_push(r.delay, signals, x.s.i)
+    lean_to = jnp.where(x.events[:, control.EVENTS.index("TO")], hat_d[0], r.lean_to)
+    load = _leg_grf(x.grf)[:, 1] / sim.bw
+    stim = control.reflex_hip_stimulation(hip_state, hat_d, load, muscles, lean_to, x.p, sim.cc, w)
+    return (*stim, r.replace(delay=delay, lean_to=lean_to))
 
 
 def integrate(sim: Simulator, x: Step) -> Step:

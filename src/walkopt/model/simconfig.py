@@ -20,6 +20,7 @@ class SimConfig:
     hip_switch_on_hs: bool = (
         False  # hip 1 -> 2 at HS instead of MAXEXT (paper's Discussion variant)
     )
+    hip_control: str = "paper"  # `params.HIP_CONTROLLERS`: the paper's PD laws or swing reflexes
     fibre_iterations: int = FIBRE_ITERATIONS  # Newton steps of the fibre's backward Euler
     event_timing: bool = False  # carry the events' timing into derivatives (`model.timing`)
 

@@ -87,5 +87,6 @@ class State:
     act: jnp.ndarray  # [2, 3] activations
     delay_ap: control.Delay  # soleus fibre force, [n, 2]
     delay_hip: control.Delay  # HAT pitch, rate, thigh angles and rates, [n, 6]
+    reflex: control.ReflexState | None  # the reflex hip controller's memory (None: the paper's)
     metrics: Metrics
     i: jnp.ndarray  # step counter

@@ -18,3 +18,4 @@ CLUTCHES = ("KHA", "KHP", "KEX", "KFL", "AKP", "ADF")  # order of the per-leg cl
 EVENTS = ("TO", "K48", "MAXEXT", "HS", "FF", "MAXFLEX")  # order of the per-leg event flags
 JOINTS = ("hip", "knee", "ankle")  # order of the per-leg joint arrays
 LEGS = ("right", "left")  # leg index 0, 1
+HIP_CONTROLLERS = ("paper", "reflex")  # `control.hip`: the paper's PD laws, the swing reflexes

@@ -21,8 +21,7 @@ import numpy as np
 from walkopt.config import Config
 from walkopt.mesh import population_sharding
 from walkopt.model import cost as cost_mod
-from walkopt.model import sim, start
-from walkopt.model.params import Params
+from walkopt.model import params, sim, start
 from walkopt.model.state import SimConfig, Simulator, State
 from walkopt.objective import COUNTS
 from walkopt.walking.metrics import metrics
@@ -74,7 +73,7 @@ class BatchRunner:
         speed: np.ndarray | None = None,
         on_chunk: Callable[[int, int], None] | None = None,
     ) -> tuple[State, dict[str, np.ndarray]]:
-        """Roll out physical parameters p [P, 19] (start velocities scaled by speed [P], default 1)
+        """Roll out physical parameters p [P, dim] (start velocities scaled by speed [P], default 1)
         to the time limit; returns states and metrics. `on_chunk(live, size)`, if given, is called
         before each chunk with the number of walkers still going (and once with 0 if all stop).
 
@@ -125,21 +124,23 @@ def simulator(sc: SimConfig) -> Simulator:
 
 @functools.lru_cache(maxsize=16)
 def programs(s: Simulator, chunk_steps: int) -> tuple[Callable, Callable]:
-    """The jitted batched start (params [P, 19], speed factors [P]) and chunk advance of `s`.
+    """The jitted batched start (params [P, dim], speed factors [P]) and chunk advance of `s`.
 
     Kept per simulator, so that the runners of equal settings (the stages of a job, a pick's check
     at dt / 2 and a restart at that step) trace and compile each batch shape once.
     """
-    init = jax.vmap(lambda p, v: start.init(s, Params.from_vector(p), v))
-    advance = jax.vmap(lambda st, p: sim.run(s, st, Params.from_vector(p), chunk_steps))
+    sp = params.space(s.cfg.hip_control)
+    init = jax.vmap(lambda p, v: start.init(s, sp.params(p), v))
+    advance = jax.vmap(lambda st, p: sim.run(s, st, sp.params(p), chunk_steps))
     return jax.jit(init), jax.jit(advance)
 
 
 @functools.lru_cache(maxsize=8)
 def recorder(s: Simulator, every: int) -> Callable:
-    """The jitted nominal-start rollout of `s` from params [19], sampled every `every` steps, kept
+    """The jitted nominal-start rollout of `s` from params [dim], sampled every `every` steps, kept
     per simulator (see `programs`)."""
-    return jax.jit(lambda p: sim.record(s, Params.from_vector(p), every=every))
+    sp = params.space(s.cfg.hip_control)
+    return jax.jit(lambda p: sim.record(s, sp.params(p), every=every))
 
 
 def batch_runner(cfg: Config) -> BatchRunner:
@@ -154,7 +155,7 @@ def worst_case(
     factors: np.ndarray,
     on_chunk: Callable[[int, int], None] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Metrics of each candidate p [P, 19] from its worst (highest-cost) start of `factors` [K]
+    """Metrics of each candidate p [P, dim] from its worst (highest-cost) start of `factors` [K]
     (all P x K rollouts in one batch), with its `rollouts` (K) and `simulated_s`, the seconds its
     rollouts simulated until each fell or finished its last chunk."""
     p = np.asarray(p, np.float32)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 from collections.abc import Callable
-from pathlib import Path
 from typing import TypeVar
 
 import jax
@@ -25,7 +24,6 @@ from walkopt.config import Config
 from walkopt.model import cost as cost_mod
 from walkopt.model import params, sim
 from walkopt.model import trace as trace_format
-from walkopt.model.params import Params
 from walkopt.model.state import Simulator, State
 from walkopt.model.trace import TraceError
 from walkopt.objective import COUNTS, Objective
@@ -39,7 +37,7 @@ from walkopt.walking.batch import (
     worst_case,
 )
 from walkopt.walking.metrics import ENERGY, energy_table
-from walkopt.walking.settings import start_point
+from walkopt.walking.settings import space, start_point
 
 TRACE_EXTRA_CYCLES = 3  # cycles simulated past the cost horizon in traces (steady-state averages)
 TRACE_EVERY = 4  # trace sample every this many steps (2 ms at the default time step)
@@ -63,27 +61,17 @@ def keep_latest(fn: Callable[[np.ndarray], R]) -> Callable[[np.ndarray], R]:
     return kept
 
 
-def save(path: Path, x: np.ndarray) -> None:
-    """Write the walker x (in the box) as a parameter file of its physical values."""
-    params.save_json(path, np.asarray(params.to_physical(x)))
-
-
-def parameters(x: np.ndarray) -> dict[str, float]:
-    """The walker x (in the box) as its named physical parameters."""
-    physical = np.asarray(params.to_physical(x), float).tolist()
-    return dict(zip(params.NAMES, physical, strict=True))
-
-
 def smooth_cost(
     s: Simulator, window: int, mass: float, bands: cost_mod.Bands
 ) -> Callable[[jax.Array], jax.Array]:
     """The jitted differentiable cost of x in the box: the nominal-start rollout under `s`,
     rematerialized, with gradients through the last `window` steps."""
+    sp = params.space(s.cfg.hip_control)
 
     @jax.jit
     def cost(x: jax.Array) -> jax.Array:
-        p = params.to_physical(jnp.clip(x, 0.0, 1.0))
-        st = sim.rollout(s, Params.from_vector(p), remat=True, window=window)
+        p = sp.to_physical(jnp.clip(x, 0.0, 1.0))
+        st = sim.rollout(s, sp.params(p), remat=True, window=window)
         return cost_mod.cost(st.metrics, mass, bands)
 
     return cost
@@ -116,9 +104,10 @@ def trace_arrays(long: Simulator, st: State, out: dict, every: int) -> dict[str,
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Walking:
-    """The Endo & Herr walking model of one config over the normalized 19-parameter box."""
+    """The Endo & Herr walking model of one config over its hip controller's normalized box."""
 
     cfg: Config
+    space: params.Space  # the parameters of cfg's hip controller
     runner: BatchRunner  # the batch runner of cfg
     x0: np.ndarray  # the start point, in the box
     factors: np.ndarray  # start speed factors [K]: a walker is scored from its worst start
@@ -147,15 +136,15 @@ class Walking:
         return keep_latest(self.record_trace)
 
     def from_worst_start(self, p: np.ndarray) -> dict[str, np.ndarray]:
-        """`worst_case` of p [P, 19]; a single walker's latest run is kept, since the final pick
+        """`worst_case` of p [P, dim]; a single walker's latest run is kept, since the final pick
         scores a walker alone and then checks and describes that same walker."""
         p = np.asarray(p, np.float32)
         return self.alone(p) if p.shape[0] == 1 else worst_case(self.runner, p, self.factors)
 
     def evaluate(self, x: jax.Array) -> dict[str, jax.Array]:
-        """Metrics of the population x [P, 19] (in the box) from each walker's worst start; with
+        """Metrics of the population x [P, dim] (in the box) from each walker's worst start; with
         `cost.half_timestep`, from the worse of that and its nominal start at dt / 2."""
-        p = params.to_physical(np.clip(np.asarray(x, np.float32), 0.0, 1.0))
+        p = self.space.to_physical(np.clip(np.asarray(x, np.float32), 0.0, 1.0))
         m = self.from_worst_start(p)
         if self.cfg.cost.half_timestep:
             m = worse(m, worst_case(self.half_runner, p, np.ones(1, np.float32)))
@@ -164,7 +153,7 @@ class Walking:
     def record_trace(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """The nominal-start rollout of x (in the box), run past the cost horizon, as trace
         arrays."""
-        st, out = self.record(jnp.asarray(params.to_physical(x), jnp.float32))
+        st, out = self.record(jnp.asarray(self.space.to_physical(x), jnp.float32))
         return trace_arrays(self.long, st, out, TRACE_EVERY)
 
     def trace(self, x: np.ndarray) -> dict[str, np.ndarray]:
@@ -174,7 +163,7 @@ class Walking:
     def describe(self, x: np.ndarray, traced: bool = True) -> dict:
         """Metrics from the worst start and its energy ledger; `traced` adds what the nominal
         start's trace gives (its fall, and speed, stride and step over the steady cycles)."""
-        m = self.from_worst_start(params.to_physical(np.clip(x, 0.0, 1.0))[None])
+        m = self.from_worst_start(self.space.to_physical(np.clip(x, 0.0, 1.0))[None])
         first = {k: v[0] for k, v in m.items()}
         out = {
             k: files.jsonable(v)
@@ -205,22 +194,23 @@ class Walking:
         """This problem as the optimizers' `Objective`."""
         return Objective(
             name="walking",
-            dim=params.DIM,
+            dim=self.space.dim,
             x0=self.x0,
             evaluate=self.evaluate,
             smooth_cost=self.smooth_cost,
             describe=self.describe,
             trace=self.trace,
             check=self.check,
-            save=save,
-            parameters=parameters,
+            save=self.space.save,
+            parameters=self.space.named,
         )
 
 
 def walking_objective(cfg: Config, runner: BatchRunner | None = None) -> Objective:
-    """The Endo & Herr walking model over the normalized 19-parameter box (`runner`: the batch
-    runner of `cfg`, if one is built already)."""
-    x0 = np.asarray(params.to_normalized(start_point(cfg)), np.float32)
+    """The Endo & Herr walking model over its hip controller's normalized box (`runner`: the
+    batch runner of `cfg`, if one is built already)."""
+    sp = space(cfg)
+    x0 = np.asarray(sp.to_normalized(start_point(cfg)), np.float32)
     runner = batch_runner(cfg) if runner is None else runner
     s = runner.s
     window = round(float(cfg.refine.window_s) / s.cfg.dt)
@@ -230,6 +220,7 @@ def walking_objective(cfg: Config, runner: BatchRunner | None = None) -> Objecti
     long = trace_simulator(s)
     return Walking(
         cfg=cfg,
+        space=sp,
         runner=runner,
         x0=x0,
         factors=np.asarray(cfg.simulation.start_speed_factors, np.float32),

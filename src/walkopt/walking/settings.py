@@ -9,8 +9,6 @@ from walkopt.model import cost as cost_mod
 from walkopt.model import params
 from walkopt.model.state import SimConfig
 
-START = {"literature": params.literature, "default": params.defaults}  # named ga.start sets
-
 
 def sim_config(cfg: Config) -> SimConfig:
     """The simulator settings of a validated config."""
@@ -21,7 +19,13 @@ def sim_config(cfg: Config) -> SimConfig:
         gait_cycles=int(cfg.simulation.gait_cycles),
         time_limit=float(cfg.simulation.time_limit_s),
         hip_switch_on_hs=cfg.simulation.hip_switch_event == "heel_strike",
+        hip_control=cfg.control.hip,
     )
+
+
+def space(cfg: Config) -> params.Space:
+    """The parameter space of a validated config's hip controller."""
+    return params.space(cfg.control.hip)
 
 
 def bands(cfg: Config) -> cost_mod.Bands:
@@ -41,5 +45,6 @@ def bands(cfg: Config) -> cost_mod.Bands:
 
 def start_point(cfg: Config) -> np.ndarray:
     """The physical parameters `ga.start` names: a named set or a parameter file."""
-    name = cfg.ga.start
-    return START[name]() if name in START else params.load_json(name)
+    name, sp = cfg.ga.start, space(cfg)
+    named = {"literature": sp.literature, "default": sp.defaults}
+    return named[name]() if name in named else params.load_json(name, sp)
