@@ -257,6 +257,46 @@ def test_evaluate_reads_no_start_point(tmp_path):
     assert json.loads(out)["distance_m"] > 0.0
 
 
+REFLEX = "control:\n  hip: reflex\nsimulation:\n  time_limit_s: 0.3\n  gait_cycles: 1\n"
+
+
+def test_an_unknown_hip_controller_is_a_one_line_error(tmp_path):
+    config = write(tmp_path, "control:\n  hip: pid\n")
+    message = one_line_error(
+        *command("evaluate", "--config", str(config), cwd=tmp_path), "evaluate"
+    )
+    assert "control.hip" in message and "'paper'" in message and "'reflex'" in message
+
+
+def test_a_parameter_file_of_the_other_hip_controller_is_refused(tmp_path):
+    """A paper-controller file given to the reflex controller, and the reverse."""
+    paper, reflex = tmp_path / "paper.json", tmp_path / "reflex.json"
+    params.save_json(paper, params.defaults())
+    params.save_json(reflex, params.space("reflex").literature(), params.space("reflex"))
+    config = write(tmp_path, REFLEX)
+    run = command("evaluate", "--config", str(config), "--params", str(paper), cwd=tmp_path)
+    message = one_line_error(*run, "evaluate")
+    assert "'kp_t' is a parameter of control.hip: paper, not reflex" in message, message
+    message = one_line_error(
+        *command("evaluate", "--params", str(reflex), cwd=tmp_path), "evaluate"
+    )
+    assert "'k_lean' is a parameter of control.hip: reflex, not paper" in message, message
+    code, _, err = command(
+        "evaluate", "--config", str(config), "--params", str(reflex), cwd=tmp_path
+    )
+    assert code == 0, err
+
+
+def test_the_reflex_controller_has_no_default_set(tmp_path):
+    config = write(tmp_path, REFLEX + "ga:\n  start: default\n")
+    message = one_line_error(*command("search", str(config), cwd=tmp_path), "search")
+    assert "control.hip: reflex has none" in message, message
+    message = one_line_error(
+        *command("evaluate", "--config", str(write(tmp_path, REFLEX)), cwd=tmp_path), "evaluate"
+    )
+    assert "control.hip: reflex has no default parameter set" in message, message
+
+
 @pytest.mark.parametrize(
     ("trace", "why"),
     [

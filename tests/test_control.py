@@ -169,3 +169,57 @@ def test_delay_returns_the_value_from_n_steps_ago():
     out = np.array(out)
     np.testing.assert_array_equal(out[40:, 0], np.arange(60))
     np.testing.assert_array_equal(out[:40, 0], 0.0)
+
+
+def _reflex_params(**gains: float) -> params.Params:
+    """Reflex-controller params: `gains` by name, 1.0 for every other parameter."""
+    sp = params.space("reflex")
+    return sp.params(np.array([gains.get(n, 1.0) for n in sp.names]))
+
+
+def test_reflex_stance_balance_is_the_hat_pd_scaled_by_leg_load():
+    cc = control.ControlConstants()
+    p = _reflex_params(kp_h=2.0, kd_h=0.2, theta_h_ref=0.1)
+    hat = jnp.array([0.2, 0.5])  # u = 2 * 0.1 + 0.2 * 0.5 = 0.3 at full load
+    muscles = jnp.zeros((2, 2))
+    load = jnp.array([0.5, 2.0])  # half the body weight; twice it (the gate stops at 1)
+    s_hfl, s_hex = control.reflex_hip_stimulation(
+        jnp.array([2, 2]), hat, load, muscles, jnp.zeros(2), p, cc
+    )
+    np.testing.assert_allclose(s_hex, [cc.s0 + 0.15, cc.s0 + 0.3], rtol=1e-6)
+    np.testing.assert_allclose(s_hfl, control.S_MIN)
+    # leaning back: the flexor takes over, in proportion to the load
+    s_hfl, s_hex = control.reflex_hip_stimulation(
+        jnp.array([2, 2]), jnp.array([-0.1, 0.0]), load, muscles, jnp.zeros(2), p, cc
+    )  # u = 2 * (-0.2) = -0.4
+    np.testing.assert_allclose(s_hfl, [cc.s0 + 0.2, cc.s0 + 0.4], rtol=1e-6)
+    np.testing.assert_allclose(s_hex, control.S_MIN)
+
+
+def test_reflex_swing_laws_at_hand_computed_points():
+    """Swing (hip 1): HFL from its stretch beyond l_off and the lean at toe off, HEX from its own
+    force; the stance balance and the leg's load play no part."""
+    cc = control.ControlConstants()
+    p = _reflex_params(k_lean=0.5, g_hfl=0.4, l_off_hfl=0.6, g_hex=0.3, theta_h_ref=0.1)
+    l_opt, f_max = control.HFL.l_opt, control.HEX.f_max
+    muscles = jnp.array([[0.9 * l_opt, 0.5 * f_max], [0.5 * l_opt, 0.0]])  # leg 1 short of l_off
+    lean_to = jnp.array([0.3, 0.1])
+    s_hfl, s_hex = control.reflex_hip_stimulation(
+        jnp.array([1, 1]), jnp.array([0.5, 1.0]), jnp.ones(2), muscles, lean_to, p, cc
+    )
+    # leg 0: 0.01 + 0.5 * (0.3 - 0.1) + 0.4 * (0.9 - 0.6) = 0.23; leg 1: S0 (no stretch, no lean)
+    np.testing.assert_allclose(s_hfl, [cc.s0 + 0.1 + 0.12, cc.s0], rtol=1e-5)
+    np.testing.assert_allclose(s_hex, [cc.s0 + 0.15, cc.s0], rtol=1e-5)
+
+
+def test_reflex_spaces_share_all_but_the_swing_laws():
+    paper, reflex = params.space("paper"), params.space("reflex")
+    assert (paper.dim, reflex.dim) == (19, 20)
+    assert set(paper.names) - set(reflex.names) == {"kp_t", "kd_t", "theta_t_ref"}
+    assert set(reflex.names) - set(paper.names) == {"k_lean", "g_hfl", "l_off_hfl", "g_hex"}
+    x = np.linspace(0.0, 1.0, reflex.dim)
+    np.testing.assert_allclose(reflex.to_normalized(reflex.to_physical(x)), x, atol=1e-6)
+    p = reflex.params(reflex.literature())
+    assert p.kp_t is None and float(p.g_hfl) == pytest.approx(0.35)
+    with pytest.raises(params.ParamsError, match="no default parameter set"):
+        reflex.defaults()

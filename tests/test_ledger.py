@@ -18,22 +18,24 @@ import numpy as np
 import pytest
 
 from walkopt.model import ledger, params, sim
-from walkopt.model.params import Params
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
-def _random_sets(n: int, seed: int = 0) -> np.ndarray:
-    """n parameter sets uniform in the box; a quarter with every tendon at its upper bound."""
-    x = np.random.default_rng(seed).uniform(0.0, 1.0, (n, params.DIM))
+def _random_sets(n: int, seed: int = 0, hip: str = "paper") -> np.ndarray:
+    """n parameter sets uniform in the box of hip controller `hip`; a quarter with every tendon at
+    its upper bound."""
+    sp = params.space(hip)
+    x = np.random.default_rng(seed).uniform(0.0, 1.0, (n, sp.dim))
     for name in ("k_hfl_se", "k_hex_se", "k_achilles"):
-        x[: n // 4, params.INDEX[name]] = 1.0
-    return np.asarray(params.to_physical(x), np.float32)
+        x[: n // 4, sp.index[name]] = 1.0
+    return np.asarray(sp.to_physical(x), np.float32)
 
 
-def _books(p: np.ndarray, seconds: float) -> ledger.Ledger:
-    s = sim.build(sim.SimConfig(time_limit=seconds))
-    run = jax.jit(jax.vmap(lambda q: sim.rollout(s, Params.from_vector(q)).metrics))
+def _books(p: np.ndarray, seconds: float, hip: str = "paper") -> ledger.Ledger:
+    s = sim.build(sim.SimConfig(time_limit=seconds, hip_control=hip))
+    sp = params.space(hip)
+    run = jax.jit(jax.vmap(lambda q: sim.rollout(s, sp.params(q)).metrics))
     return run(jnp.asarray(np.atleast_2d(p)))
 
 
@@ -58,6 +60,17 @@ def test_books_close_for_the_default_set():
 def test_books_close_for_64_random_parameter_sets():
     m = _books(_random_sets(64), 6.0)
     assert np.asarray(m.steps).max() >= 1  # they move, so the books have something to close
+
+
+def test_books_close_under_the_reflex_hip_controller():
+    """The literature set and 31 random sets of the reflex controller's box: its stimulation only
+    drives the hip muscles, whose CE work the books already hold."""
+    sp = params.space("reflex")
+    p = np.concatenate([sp.literature()[None], _random_sets(31, seed=1, hip="reflex")])
+    m = _books(np.asarray(p, np.float32), 6.0, "reflex")
+    assert_books_close(m)
+    assert np.asarray(m.steps).max() >= 1
+    assert float(np.asarray(jnp.sum(m.ledger.work.ce_pos, -1)).max()) > 50.0  # the muscles work
     assert_books_close(m)
 
 
