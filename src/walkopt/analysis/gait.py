@@ -292,6 +292,31 @@ def knee_mechanics(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> di
     }
 
 
+SWING_FROM = 60  # % of the cycle after which the swing hip flexion peak is sought (human TO ~60 %)
+
+
+def hip_mechanics(curve: np.ndarray) -> dict[str, float]:
+    """A mean hip angle curve's (deg over 0..100 % of the cycle, Winter signs) range, and its
+    swing flexion peak (deg) and when (%) after `SWING_FROM` %."""
+    swing = curve[SWING_FROM:]
+    return {
+        "range_deg": float(curve.max() - curve.min()),
+        "swing_flexion_peak_deg": float(swing.max()),
+        "swing_flexion_peak_pct": float(PCT[SWING_FROM + np.argmax(swing)]),
+    }
+
+
+def hip_mechanics_against_winter(
+    trace: Trace, leg: int = 0, skip: int = 2, n: int = 10
+) -> dict[str, dict[str, float]]:
+    """`hip_mechanics` of the model's mean hip angle and of Winter's."""
+    model = joint_curves(trace, leg, skip, n)["angle_deg"][0][:, JOINTS.index("hip")]
+    return {
+        "model": hip_mechanics(model),
+        "winter": hip_mechanics(np.asarray(winter_angles()["hip"][0], float)),
+    }
+
+
 def active_periods(unit_mean_force: np.ndarray, threshold_frac: float = 0.1) -> np.ndarray:
     """Where a unit's mean force exceeds `threshold_frac` of its peak (all False if never loaded)."""
     f = np.asarray(unit_mean_force, dtype=float)
@@ -344,6 +369,7 @@ def summarize(
         "units": units,
     }
     out["knee"] = knee_mechanics(trace, leg, skip, n)
+    out["hip"] = hip_mechanics_against_winter(trace, leg, skip, n)
     if "ce_power" in trace:
         out["muscle_cost_of_transport"] = muscle_cost_of_transport(trace, skip, n)
     return files.jsonable(out)

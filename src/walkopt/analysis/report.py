@@ -128,6 +128,22 @@ def _knee_lines(knee: Mapping[str, float]) -> list[str]:
     ]
 
 
+def _hip_lines(hip: Mapping[str, Mapping[str, float]] | None) -> list[str]:
+    """The hip's line of report.md: its range and swing flexion peak beside Winter's."""
+    if hip is None:  # an agreement.json from before the hip's line
+        return []
+    m, w, num = hip["model"], hip["winter"], gait.fmt
+    return [
+        "",
+        (
+            f"Hip: range {num(m['range_deg'])} deg (Winter: {num(w['range_deg'])}); swing "
+            f"flexion peak {num(m['swing_flexion_peak_deg'])} deg at "
+            f"{m['swing_flexion_peak_pct']:.0f} % of the cycle (Winter: "
+            f"{num(w['swing_flexion_peak_deg'])} deg at {w['swing_flexion_peak_pct']:.0f} %)."
+        ),
+    ]
+
+
 def markdown(result: Mapping[str, Any]) -> str:
     """Table I and the agreement tables of a `analysis.summarize` result, as markdown."""
     g, num = result["gait"], gait.fmt
@@ -155,6 +171,7 @@ def markdown(result: Mapping[str, Any]) -> str:
             f"| {j} | {num(a['r'])} | {num(a['rmse'])} | {num(m['r'])} | {num(m['rmse'])} |"
         )
     lines += _knee_lines(result["knee"])
+    lines += _hip_lines(result.get("hip"))
     lines += [
         "",
         "## Unit activity vs EMG on-periods (Perry 1992)",

@@ -19,7 +19,8 @@ often coincide: ankle 3 -> 1 -> 2, Fig. 3 caption):
   hip   1 -> 2  at MAXEXT   (paper II.B.3; or HS, the Discussion's variant, by config), and at HS in
                              any case, so a leg never lands under thigh control
   hip   2 -> 1  at TO
-Hip state 1 runs the thigh PD (eq. 5), state 2 the HAT PD (eq. 4).
+Hip state 1 runs the thigh PD (eq. 5), state 2 the HAT PD (eq. 4); under `control.hip: reflex`, state
+1 runs the swing reflexes and state 2 the HAT PD gated by leg load (`reflex_hip_stimulation`).
 
 Gait events (bool per leg), thresholds. The knee events are the ones the knee FSM waits for, so
 they are read in its state (a knee velocity sign change elsewhere is not "max stance flexion"):
