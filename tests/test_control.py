@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from sequences import visits
 
-from walkopt.model import control, params, reference
+from walkopt.model import control, muscle, params, reference
 from walkopt.model.simconfig import SimConfig
 from walkopt.model.vocab import GRAVITY
 
@@ -201,8 +201,7 @@ def test_reflex_swing_laws_at_hand_computed_points():
     force; the stance balance and the leg's load play no part."""
     cc = control.ControlConstants()
     p = _reflex_params(k_lean=0.5, g_hfl=0.4, l_off_hfl=0.6, g_hex=0.3, theta_h_ref=0.1)
-    l_opt, f_max = control.HFL.l_opt, control.HEX.f_max
-    muscles = jnp.array([[0.9 * l_opt, 0.5 * f_max], [0.5 * l_opt, 0.0]])  # leg 1 short of l_off
+    muscles = jnp.array([[0.9, 0.5], [0.5, 0.0]])  # in l_opt and F_max; leg 1 short of l_off
     lean_to = jnp.array([0.3, 0.1])
     s_hfl, s_hex = control.reflex_hip_stimulation(
         jnp.array([1, 1]), jnp.array([0.5, 1.0]), jnp.ones(2), muscles, lean_to, p, cc
@@ -223,3 +222,13 @@ def test_reflex_spaces_share_all_but_the_swing_laws():
     assert p.kp_t is None and float(p.g_hfl) == pytest.approx(0.35)
     with pytest.raises(params.ParamsError, match="no default parameter set"):
         reflex.defaults()
+
+
+def test_reflex_signals_are_the_hip_muscles_in_their_own_units():
+    """HFL fibre length over its l_opt (0.11 m), HEX fibre force over its F_max (GH2010's GLU)."""
+    c = muscle.mtu_constants(_reflex_params())
+    l_ce = jnp.array([[0.04, 0.099, 0.2], [0.04, 0.11, 0.2]])
+    f_fibre = jnp.array([[1.0, 2.0, 0.5 * muscle.HEX.f_max], [1.0, 2.0, 0.0]])
+    np.testing.assert_allclose(
+        control.reflex_signals(c, l_ce, f_fibre), [[0.9, 0.5], [1.0, 0.0]], rtol=1e-6
+    )

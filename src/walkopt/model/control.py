@@ -50,7 +50,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 from flax import struct
 
-from walkopt.model.muscle import HEX, HFL, S_MIN
+from walkopt.model.muscle import S_MIN, MTUConstants
 from walkopt.model.params import Params
 from walkopt.model.simconfig import SimConfig
 from walkopt.model.tangent import with_tangent
@@ -271,8 +271,14 @@ def hip_stimulation(
 class ReflexState:
     """The reflex hip controller's memory (`control.hip: reflex`)."""
 
-    delay: Delay  # [n, 2, 2] per leg: HFL fibre length (m), HEX fibre force (N)
+    delay: Delay  # [n, 2, 2] per leg: HFL fibre length (l_opt), HEX fibre force (F_max)
     lean_to: jnp.ndarray  # [2] the delayed HAT pitch at each leg's last toe off (rad)
+
+
+def reflex_signals(c: MTUConstants, l_ce: jnp.ndarray, f_fibre: jnp.ndarray) -> jnp.ndarray:
+    """The reflex hip controller's muscle signals [2, 2] from the fibre lengths and forces [2, 3]:
+    HFL fibre length (l_opt), HEX fibre force (F_max)."""
+    return jnp.stack([l_ce[:, 1] / c.l_opt[1], f_fibre[:, 2] / c.f_max[2]], axis=-1)
 
 
 def reflex_hip_stimulation(
@@ -290,14 +296,14 @@ def reflex_hip_stimulation(
     Hip state 2 (stance): eq. 4's HAT PD u scaled by the leg's load, g = min(1, F_leg / BW)
     (`load`, [2]): S_HEX = S0 + g u, S_HFL = S0 - g u. Hip state 1 (swing):
     S_HFL = S0 + k_lean (theta_TO - theta_h_ref) + g_hfl (l_HFL / l_opt - l_off_hfl)^+ and
-    S_HEX = S0 + g_hex F_HEX / F_max, with `muscles` [2, 2] the delayed HFL fibre length (m) and
-    HEX fibre force (N) and theta_TO = `lean_to`. `weight`: the `Switching.weight` carrier of hip
+    S_HEX = S0 + g_hex F_HEX / F_max, with `muscles` [2, 2] the delayed HFL fibre length in l_opt
+    and HEX fibre force in F_max, and theta_TO = `lean_to`. `weight`: the `Switching.weight` carrier of hip
     state 2 (`model.timing`), if any.
     """
     u = (p.kp_h * (hat[0] - p.theta_h_ref) + p.kd_h * hat[1]) * jnp.minimum(load, 1.0)
-    stretch = jnp.maximum(muscles[:, 0] / HFL.l_opt - p.l_off_hfl, 0.0)
+    stretch = jnp.maximum(muscles[:, 0] - p.l_off_hfl, 0.0)
     swing_hfl = cc.s0 + p.k_lean * (lean_to - p.theta_h_ref) + p.g_hfl * stretch
-    swing_hex = cc.s0 + p.g_hex * muscles[:, 1] / HEX.f_max
+    swing_hex = cc.s0 + p.g_hex * muscles[:, 1]
     stance = hip_state == 2
     out = []
     for on, off in ((cc.s0 - u, swing_hfl), (cc.s0 + u, swing_hex)):

@@ -243,7 +243,7 @@ def _hip_stimulation(
         thigh_d = hip_d[2:].reshape(2, 2)
         return (*control.hip_stimulation(hip_state, hat_d, thigh_d, x.p, sim.cc, w), None)
     r = x.s.reflex
-    signals = jnp.stack([x.s.l_ce[:, 1], f_fibre[:, 2]], axis=-1)
+    signals = control.reflex_signals(x.mtu, x.s.l_ce, f_fibre)
     delay, muscles = control.delay_push(r.delay, signals, x.s.i)
     lean_to = jnp.where(x.events[:, control.EVENTS.index("TO")], hat_d[0], r.lean_to)
     load = _leg_grf(x.grf)[:, 1] / sim.bw

@@ -127,20 +127,21 @@ def init(sim: Simulator, p: Params, speed_factor: jnp.ndarray | float = 1.0) -> 
         act=act,
         delay_ap=control.delay_init(f_fibre[:, 0], sim.cc.delay_ap, sim.cfg.dt),
         delay_hip=control.delay_init(hip_signals(d.qpos, d.qvel), sim.cc.delay_hip, sim.cfg.dt),
-        reflex=_start_reflex(sim, d, l_ce, f_fibre) if sim.cfg.hip_control == "reflex" else None,
+        reflex=_start_reflex(sim, d, c, l_ce, f_fibre) if sim.cfg.hip_control == "reflex" else None,
         metrics=_start_metrics(sim, d, l_ce, cl, c),
         i=jnp.int32(0),
     )
 
 
 def _start_reflex(
-    sim: Simulator, d: mjx.Data, l_ce: jnp.ndarray, f_fibre: jnp.ndarray
+    sim: Simulator, d: mjx.Data, c: muscle.MTUConstants, l_ce: jnp.ndarray, f_fibre: jnp.ndarray
 ) -> control.ReflexState:
     """The reflex hip controller's memory at the start: its signals as they are, the HAT pitch as
     the lean at the last toe off."""
-    muscles = jnp.stack([l_ce[:, 1], f_fibre[:, 2]], axis=-1)
     return control.ReflexState(
-        delay=control.delay_init(muscles, sim.cc.delay_hip, sim.cfg.dt),
+        delay=control.delay_init(
+            control.reflex_signals(c, l_ce, f_fibre), sim.cc.delay_hip, sim.cfg.dt
+        ),
         lean_to=jnp.full(2, d.qpos[2]),
     )
 
