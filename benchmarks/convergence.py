@@ -42,7 +42,7 @@ def main() -> int:
     tolerance = cfg.pick.half_timestep_tolerance
     results = {}
     for path, p in zip(args.files, sets, strict=True):
-        x = np.asarray(params.to_normalized(p), np.float32)
+        x = np.asarray(params.space(cfg.control.hip).to_normalized(p), np.float32)
         a, b = (half_step.table(obj, x) for obj in objectives)
         results[str(path)] = {
             "dt": {"s": dt, **a},

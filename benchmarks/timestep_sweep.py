@@ -47,7 +47,8 @@ def main() -> int:
     )
     from walkopt.walking import objective as walking
 
-    x = np.stack([np.asarray(params.to_normalized(p), np.float32) for p in sets])
+    sp = params.space(cfg.control.hip)
+    x = np.stack([np.asarray(sp.to_normalized(p), np.float32) for p in sets])
     rows: dict[float, dict] = {}
     for ms in sorted(set(args.steps_ms) | {args.reference_ms}):
         objective = walking.walking_objective(at_timestep(cfg, ms * 1e-3))

@@ -23,7 +23,8 @@ def read_inputs(args: argparse.Namespace, prog: str) -> tuple[config.Config, lis
     sets; bad input exits 2 with one line naming the problem."""
     try:
         cfg = config.load_config(args.config) if args.config else config.parse_config({})
-        return cfg.last_stage(), [params.load_json(f) for f in args.files]
+        sp = params.space(cfg.control.hip)
+        return cfg.last_stage(), [params.load_json(f, sp) for f in args.files]
     except (config.ConfigError, params.ParamsError) as e:
         print(f"{prog}: error: {e}", file=sys.stderr)
         raise SystemExit(2) from None
