@@ -157,6 +157,7 @@ def test_signal_saves_a_resumable_checkpoint(workdir, uninterrupted, signum, cod
     returncode, _, err = finish(proc)
     assert returncode == code
     assert "Traceback" not in err and f"--resume {out}" in err
+    assert err.count("resume with") == 1  # the run's own message: the watchdog stays silent
 
     doc = checkpoint(out)
     assert doc is not None and 3 <= ga_generation(doc) < GENERATIONS

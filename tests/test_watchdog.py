@@ -1,6 +1,7 @@
-"""The watchdog ends a run whose main thread is stuck where no Python signal handler runs: after
-a second signal at once, and after `WALKOPT_STALL_S` without progress; the checkpoint it leaves
-resumes (subprocesses on the sphere problem)."""
+"""The watchdog owns a run's signals: the first asks for a clean stop, a second ends the run at once
+(stuck where no Python signal handler runs, or not), and `WALKOPT_STALL_S` without progress ends it;
+each says once how to go on, and the checkpoint it leaves resumes (subprocesses on the sphere
+problem)."""
 
 from __future__ import annotations
 
@@ -18,8 +19,9 @@ from walkopt import watchdog
 ROOT = Path(__file__).resolve().parents[1]
 SPHERE = ROOT / "configs" / "sphere.yaml"
 
-# The third population blocks the main thread as XLA would: the signals are masked there (they go
-# to another thread, whose C-level handler still writes the wakeup fd), then it sleeps.
+# The population `CALL` blocks the main thread: as
+# XLA would when `MASK` (the signals are masked there; they go to another thread, whose C-level
+# handler still writes the wakeup fd), else in Python, where signal handlers still run.
 STUCK = """
 import dataclasses, signal, sys, time
 from pathlib import Path
@@ -29,8 +31,9 @@ def stuck(cfg):
     objective, calls = real(cfg), [0]
     def evaluate(x):
         calls[0] += 1
-        if calls[0] == 3:
-            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        if calls[0] == CALL:
+            if MASK:
+                signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
             Path(sys.argv[1]).touch()
             time.sleep(600)
         return objective.evaluate(x)
@@ -40,10 +43,13 @@ sys.exit(search.main(sys.argv[2:]))
 """
 
 
-def start_stuck(tmp_path: Path, stall_s: str) -> tuple[subprocess.Popen, Path, Path]:
+def start_stuck(
+    tmp_path: Path, stall_s: str, call: int = 3, mask: bool = True
+) -> tuple[subprocess.Popen, Path, Path]:
     marker, run = tmp_path / "stuck", tmp_path / "run"
     env = {**os.environ, watchdog.STALL_ENV: stall_s}
-    argv = [sys.executable, "-c", STUCK, str(marker), str(SPHERE), "--out", str(run), "--quiet"]
+    script = STUCK.replace("CALL", str(call)).replace("MASK", str(mask))
+    argv = [sys.executable, "-c", script, str(marker), str(SPHERE), "--out", str(run), "--quiet"]
     proc = subprocess.Popen(argv, env=env, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     return proc, marker, run
 
@@ -56,18 +62,30 @@ def wait_for(marker: Path, proc: subprocess.Popen, timeout: float = 240.0) -> No
         time.sleep(0.2)
 
 
-def assert_resumes(run: Path, tmp_path: Path) -> None:
-    assert (run / "checkpoint.pkl").is_file()
+def run_ok(argv: list[str], tmp_path: Path) -> None:
     done = subprocess.run(
-        [sys.executable, "-m", "walkopt.search", str(SPHERE), "--resume", str(run), "--quiet"],
-        check=False,
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        timeout=300,
+        argv, check=False, capture_output=True, text=True, cwd=tmp_path, timeout=300
     )
     assert done.returncode == 0, done.stderr
+
+
+def assert_resumes(run: Path, tmp_path: Path) -> None:
+    assert (run / "checkpoint.pkl").is_file()
+    run_ok(
+        [sys.executable, "-m", "walkopt.search", str(SPHERE), "--resume", str(run), "--quiet"],
+        tmp_path,
+    )
     assert (run / "summary.json").is_file()
+
+
+def second_signal(proc: subprocess.Popen, signum: int = signal.SIGINT) -> tuple[int, str]:
+    """Two signals: the first asks for a clean stop, which the run blocked cannot give."""
+    proc.send_signal(signum)
+    time.sleep(2.0)
+    assert proc.poll() is None
+    proc.send_signal(signum)
+    code = proc.wait(timeout=30)
+    return code, proc.stderr.read()
 
 
 def test_a_stalled_run_exits_with_the_resume_command(tmp_path):
@@ -83,15 +101,22 @@ def test_a_stalled_run_exits_with_the_resume_command(tmp_path):
 def test_a_second_signal_ends_a_stuck_run_at_once(tmp_path):
     proc, marker, run = start_stuck(tmp_path, "600")
     wait_for(marker, proc)
-    proc.send_signal(signal.SIGINT)
-    time.sleep(2.0)
-    assert proc.poll() is None  # the first one asks for a clean stop, which a stuck run cannot give
-    proc.send_signal(signal.SIGINT)
-    code = proc.wait(timeout=30)
-    err = proc.stderr.read()
+    code, err = second_signal(proc)
     assert code == 130, err
     assert "stopped at once by a second signal" in err and f"--resume {run}" in err, err
+    assert err.count("resume with") == 1, err
     assert_resumes(run, tmp_path)
+
+
+def test_the_watchdog_alone_ends_a_responsive_run_on_a_second_signal(tmp_path):
+    # the main thread runs Python signal handlers (it sleeps in Python), and still only the
+    # watchdog acts on the second signal: the resume command comes once, with the exit status
+    proc, marker, run = start_stuck(tmp_path, "600", mask=False)
+    wait_for(marker, proc)
+    code, err = second_signal(proc, signal.SIGTERM)
+    assert code == 143, err
+    assert err.count("resume with") == 1 and f"--resume {run}" in err, err
+    assert "stopped at once by a second signal" in err and "interrupted" not in err, err
 
 
 @pytest.mark.parametrize(("text", "limit"), [("", watchdog.STALL_S), (" 5 ", 5.0), ("0.5", 0.5)])

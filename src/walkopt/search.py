@@ -6,9 +6,10 @@
 Bad input (config, parameter file, results folder, checkpoint) is reported in one line on stderr with
 exit status 2. SIGINT / SIGTERM finish the current generation or iteration, save the checkpoint and
 partial results and exit with 130 / 143; `--resume RUN_DIR` continues such a run, and gives the same
-result as an uninterrupted one. A second signal, or `WALKOPT_STALL_S` seconds without progress
-(exit 75), end a run whose main thread is stuck inside XLA (`walkopt.watchdog`). XLA flags are set
-before jax is imported, and jax's persistent compilation cache lives in $WALKOPT_CACHE_DIR (default
+result as an uninterrupted one. A second signal ends the run at once, wherever its main thread is
+(inside XLA too), and `WALKOPT_STALL_S` seconds without progress end it with exit 75: both are the
+watchdog's (`walkopt.watchdog`, which owns the signals), and print the command that goes on. XLA
+flags are set before jax is imported, and jax's persistent compilation cache lives in $WALKOPT_CACHE_DIR (default
 ~/.cache/walkopt/jax).
 
 Several processes can share one run (each evaluates its part of every population): set
@@ -89,18 +90,6 @@ def cache_dir() -> Path:
     return Path(os.environ.get("WALKOPT_CACHE_DIR") or Path.home() / ".cache" / "walkopt" / "jax")
 
 
-class _Stop:
-    """Signal handler: the first SIGINT/SIGTERM asks for a clean stop, a second one exits at once."""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-
-    def __call__(self, signum: int, frame: Any) -> None:
-        if self.signum is not None:
-            os._exit(EXIT_SIGNAL.get(signum, 1))
-        self.signum = signum
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     try:
@@ -140,16 +129,19 @@ def main(argv: list[str] | None = None) -> int:
         initialize_distributed()
     except (ValueError, RuntimeError) as e:
         return cli.fail(PROG, f"cannot join the multi-process run: {e}")
-    stop = _Stop()
-    previous = {s: signal.signal(s, stop) for s in EXIT_SIGNAL}
+    dog = watchdog.Watchdog(stall_s, EXIT_SIGNAL, _resume_command(args, Path(cfg.output.dir)))
     try:
-        with _persistent_cache(jax):
-            return _run(cfg, args, stop, stall_s)
+        with dog, _persistent_cache(jax):
+            return _run(cfg, args, dog)
     except (RunError, ParamsError, ConfigError) as e:
         return cli.fail(PROG, str(e))
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+
+
+def _resume_command(args: argparse.Namespace, run_dir: Path) -> str:
+    """The command that resumes the run from its checkpoint."""
+    resume = f"python -m {PROG} {args.config} --resume {run_dir}"
+    resume += f" --params {args.params}" if args.params is not None else ""
+    return resume + (f" --seed {args.seed}" if args.seed is not None else "")
 
 
 @contextlib.contextmanager
@@ -170,30 +162,17 @@ def _persistent_cache(jax: Any) -> Iterator[None]:
         compilation_cache.reset_cache()
 
 
-def _run(cfg: Config, args: argparse.Namespace, stop: _Stop, stall_s: float) -> int:
+def _run(cfg: Config, args: argparse.Namespace, dog: watchdog.Watchdog) -> int:
     """Build the objective, run the search under the watchdog, report how it ended."""
     import jax
 
     from walkopt.opt import driver
     from walkopt.problems import make_objective
 
-    run_dir = cfg.output.dir
-    resume = f"python -m {PROG} {args.config} --resume {run_dir}"
-    resume += f" --params {args.params}" if args.params is not None else ""
-    resume += f" --seed {args.seed}" if args.seed is not None else ""
-    with watchdog.Watchdog(stall_s, resume, EXIT_SIGNAL) as dog:
-
-        def should_stop() -> bool:
-            dog.beat()
-            return stop.signum is not None
-
-        out = driver.search(cfg, make_objective, args.resume is not None, args.quiet, should_stop)
+    out = driver.search(cfg, make_objective, args.resume is not None, args.quiet, dog.should_stop)
     if not out.complete:
-        print(
-            f"interrupted: checkpoint saved in {out.run_dir}; resume with:\n  {resume}",
-            file=sys.stderr,
-        )
-        return EXIT_SIGNAL.get(stop.signum, 1)
+        dog.end(f"interrupted: checkpoint saved in {out.run_dir}; resume with:\n  {dog.resume}\n")
+        return EXIT_SIGNAL.get(dog.signum, 1)
     if jax.process_index() == 0:
         s = out.summary
         refined = "-" if s["refined_cost"] is None else f"{s['refined_cost']:.6g}"
