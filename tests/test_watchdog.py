@@ -1,7 +1,7 @@
 """The watchdog owns a run's signals: the first asks for a clean stop, a second ends the run at once
 (stuck where no Python signal handler runs, or not), and `WALKOPT_STALL_S` without progress ends it;
 each says once how to go on, and the checkpoint it leaves resumes (subprocesses on the sphere
-problem)."""
+problem); before the first checkpoint it says how to start the run again."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from walkopt import watchdog
 ROOT = Path(__file__).resolve().parents[1]
 SPHERE = ROOT / "configs" / "sphere.yaml"
 
-# The population `CALL` blocks the main thread: as
+# The population `CALL` (the first: before the run's first checkpoint) blocks the main thread: as
 # XLA would when `MASK` (the signals are masked there; they go to another thread, whose C-level
 # handler still writes the wakeup fd), else in Python, where signal handlers still run.
 STUCK = """
@@ -117,6 +117,56 @@ def test_the_watchdog_alone_ends_a_responsive_run_on_a_second_signal(tmp_path):
     assert code == 143, err
     assert err.count("resume with") == 1 and f"--resume {run}" in err, err
     assert "stopped at once by a second signal" in err and "interrupted" not in err, err
+
+
+def test_a_second_signal_before_the_first_checkpoint_says_start_again(tmp_path):
+    proc, marker, run = start_stuck(tmp_path, "600", call=1)
+    wait_for(marker, proc)
+    code, err = second_signal(proc)
+    assert code == 130, err
+    assert not (run / "checkpoint.pkl").exists()
+    assert "--resume" not in err and "every finished generation" not in err, err
+    why, again = err.splitlines()[-2:]
+    assert why == (
+        "stopped at once by a second signal before the run saved its first checkpoint: there "
+        "is nothing to resume; start it again with:"
+    )
+    assert again == f"  python -m walkopt.search {SPHERE} --out {run} --overwrite"
+    run_ok([sys.executable, *again.split()[1:], "--quiet"], tmp_path)  # it does
+    assert (run / "summary.json").is_file()
+
+
+# The watchdog alone, without a run: it stalls at once.
+ALONE = """
+import sys, time
+from pathlib import Path
+from walkopt import watchdog
+with watchdog.Watchdog(0.2, {2: 130}, Path(sys.argv[1]), "RESUME", "AGAIN"):
+    time.sleep(60)
+"""
+
+
+@pytest.mark.parametrize("saved", [False, True])
+def test_a_stall_says_how_to_go_on_from_what_was_saved(tmp_path, saved):
+    checkpoint = tmp_path / "checkpoint.pkl"
+    if saved:
+        checkpoint.write_bytes(b"")
+    done = subprocess.run(
+        [sys.executable, "-c", ALONE, str(checkpoint)],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == watchdog.EXIT_STUCK
+    why = "no progress for 0.2 s (a host device stuck at a collective?)"
+    assert done.stderr == watchdog.how_to_go_on(why, saved, "RESUME", "AGAIN")
+    assert done.stderr == (
+        f"{why}: the checkpoint holds every finished generation; resume with:\n  RESUME\n"
+        if saved
+        else f"{why} before the run saved its first checkpoint: there is nothing to resume; start "
+        "it again with:\n  AGAIN\n"
+    )
 
 
 @pytest.mark.parametrize(("text", "limit"), [("", watchdog.STALL_S), (" 5 ", 5.0), ("0.5", 0.5)])

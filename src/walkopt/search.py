@@ -129,7 +129,10 @@ def main(argv: list[str] | None = None) -> int:
         initialize_distributed()
     except (ValueError, RuntimeError) as e:
         return cli.fail(PROG, f"cannot join the multi-process run: {e}")
-    dog = watchdog.Watchdog(stall_s, EXIT_SIGNAL, _resume_command(args, Path(cfg.output.dir)))
+    run_dir = Path(cfg.output.dir)
+    dog = watchdog.Watchdog(
+        stall_s, EXIT_SIGNAL, run_dir / "checkpoint.pkl", *_commands(args, run_dir)
+    )
     try:
         with dog, _persistent_cache(jax):
             return _run(cfg, args, dog)
@@ -137,11 +140,12 @@ def main(argv: list[str] | None = None) -> int:
         return cli.fail(PROG, str(e))
 
 
-def _resume_command(args: argparse.Namespace, run_dir: Path) -> str:
-    """The command that resumes the run from its checkpoint."""
-    resume = f"python -m {PROG} {args.config} --resume {run_dir}"
-    resume += f" --params {args.params}" if args.params is not None else ""
-    return resume + (f" --seed {args.seed}" if args.seed is not None else "")
+def _commands(args: argparse.Namespace, run_dir: Path) -> tuple[str, str]:
+    """The commands that resume the run from its checkpoint, and that start it again."""
+    same = f" --params {args.params}" if args.params is not None else ""
+    same += f" --seed {args.seed}" if args.seed is not None else ""
+    resume = f"python -m {PROG} {args.config} --resume {run_dir}{same}"
+    return resume, f"python -m {PROG} {args.config} --out {run_dir} --overwrite{same}"
 
 
 @contextlib.contextmanager

@@ -7,8 +7,9 @@ returns, so two cases are handled on another thread:
 - a second signal: the process exits at once, whatever the main thread is doing;
 - no progress (no finished generation, iteration or pick candidate) for `limit_s`: a host device
   stuck at a collective waits for ever, so the process exits with `EXIT_STUCK`.
-Either way it prints one line on stderr and the command that resumes the run: the checkpoint holds
-every finished generation. The signals reach the thread through `signal.set_wakeup_fd`, which the interpreter's own C-level handler
+Either way it prints one line on stderr and the command that goes on: `--resume` when the run has
+a checkpoint (which holds every finished generation), else the command that starts it again. The
+signals reach the thread through `signal.set_wakeup_fd`, which the interpreter's own C-level handler
 writes whatever the main thread is doing. What ends the run is said once (`end`): by the watchdog,
 or by the run stopping cleanly, whichever comes first.
 """
@@ -22,6 +23,7 @@ import sys
 import threading
 import time
 from collections.abc import Mapping
+from pathlib import Path
 from types import TracebackType
 from typing import Any, Self
 
@@ -49,11 +51,19 @@ def stall_limit(environ: Mapping[str, str]) -> float:
 
 class Watchdog:
     """Context manager around a run: it takes SIGINT / SIGTERM (`exit_codes`: signal -> exit
-    status) for the run's time; `beat()` marks progress; exits as the module says; `resume` is the
-    command that continues the run."""
+    status) for the run's time; `beat()` marks progress; exits as the module says. `resume`
+    continues the run from `checkpoint`, `again` starts it anew (while it has no checkpoint)."""
 
-    def __init__(self, limit_s: float, exit_codes: Mapping[int, int], resume: str) -> None:
-        self.limit_s, self.exit_codes, self.resume = limit_s, exit_codes, resume
+    def __init__(
+        self,
+        limit_s: float,
+        exit_codes: Mapping[int, int],
+        checkpoint: Path,
+        resume: str,
+        again: str,
+    ) -> None:
+        self.limit_s, self.exit_codes = limit_s, exit_codes
+        self.checkpoint, self.resume, self.again = checkpoint, resume, again
         self.signum: int | None = None  # the first signal: the run is asked to stop
         self.last = time.monotonic()
         self._lock = threading.Lock()
@@ -126,8 +136,7 @@ class Watchdog:
         """Say why and how to go on, then exit without unwinding the main thread (unless the run
         has ended, or is saying how, already)."""
         with self._lock:
-            text = f"{why}: the checkpoint holds every finished generation; resume with:\n"
-            if self._say(f"{text}  {self.resume}\n"):
+            if self._say(how_to_go_on(why, self.checkpoint.is_file(), self.resume, self.again)):
                 os._exit(code)
 
     def _say(self, text: str) -> bool:
@@ -138,3 +147,14 @@ class Watchdog:
         sys.stderr.write(text)
         sys.stderr.flush()
         return True
+
+
+def how_to_go_on(why: str, saved: bool, resume: str, again: str) -> str:
+    """The lines that end a run the watchdog stops: why, and `resume` if it has saved a checkpoint
+    (`saved`), else `again`."""
+    if saved:
+        return f"{why}: the checkpoint holds every finished generation; resume with:\n  {resume}\n"
+    return (
+        f"{why} before the run saved its first checkpoint: there is nothing to resume; "
+        f"start it again with:\n  {again}\n"
+    )
