@@ -31,7 +31,18 @@ from walkopt.config import Config
 from walkopt.opt import checkpoint, discovery, display, pick, runs
 from walkopt.opt.objective import Objective
 from walkopt.opt.runs import RunError
-from walkopt.opt.stages import SEARCH_STAGES, DiscoveryStage, RefineStage, Stage, stages
+from walkopt.opt.stages import (
+    SEARCH_STAGES,
+    DiscoveryStage,
+    RefineStage,
+    Stage,
+    State,
+    description,
+    done,
+    history_row,
+    stages,
+    summary_of,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,7 +71,7 @@ class _Books:
         return self.wall_before + time.perf_counter() - self.started
 
     def save(
-        self, stage: str, plan: tuple[Stage, ...], states: list[Any], picks: list[pick.Pick]
+        self, stage: str, plan: tuple[Stage, ...], states: list[State], picks: list[pick.Pick]
     ) -> None:
         """Checkpoint (every stage's state and every pick so far) first, then history.csv."""
         if not self.writer:
@@ -153,17 +164,17 @@ def _search(
     writer = jax.process_index() == 0
     books, at, states, picks = _restore(cfg, plan, doc, prepared, writer, objectives[0].dim)
     if doc and writer:
-        done = ", ".join(
-            f"{s.description} {'{}/{}'.format(*s.progress(x))} done" for s, x in zip(plan, states)
+        ran = ", ".join(
+            f"{description(s)} {x.iteration}/{x.total} done" for s, x in zip(plan, states)
         )
-        print(f"resuming {run_dir} in stage {doc['stage']} ({done})", file=sys.stderr)
+        print(f"resuming {run_dir} in stage {doc['stage']} ({ran})", file=sys.stderr)
 
     complete = True
     with display.progress(quiet or not writer) as bar:
         for i, stage in enumerate(plan):
             if i >= len(states):
                 _start_stage(cfg, objectives[i], plan, i, states, books, picks)
-            task = display.add_stage(bar, stage.description, *stage.progress(states[i]))
+            task = display.add_stage(bar, description(stage), states[i].iteration, states[i].total)
             if i >= at and not _run_stage(
                 objectives[i], plan, i, states, books, picks, bar, task, stop
             ):
@@ -192,7 +203,7 @@ def _restore(
     prepared: runs.Prepared | None,
     writer: bool,
     dim: int,
-) -> tuple[_Books, int, list[Any], list[pick.Pick]]:
+) -> tuple[_Books, int, list[State], list[pick.Pick]]:
     """The books, the stage to go on in, the states and the picks of the checkpoint `doc` (or of
     a fresh run)."""
     run_dir = Path(cfg.output.dir)
@@ -223,7 +234,7 @@ def _start_stage(
     objective: Objective,
     plan: tuple[Stage, ...],
     i: int,
-    states: list[Any],
+    states: list[State],
     books: _Books,
     picks: list[pick.Pick],
 ) -> None:
@@ -240,7 +251,7 @@ def _run_stage(
     objective: Objective,
     plan: tuple[Stage, ...],
     i: int,
-    states: list[Any],
+    states: list[State],
     books: _Books,
     picks: list[pick.Pick],
     bar: Any,
@@ -250,23 +261,17 @@ def _run_stage(
     """Step stage i until it is done, saving and showing each step; False if stopped."""
     stage = plan[i]
     tick = time.perf_counter()
-    while not stage.done(states[i]):
+    while not done(states[i]):
         if stop():
             return False
-        states[i], row = stage.step(objective, states[i])
+        states[i], step = stage.step(objective, states[i])
         now = time.perf_counter()
-        elapsed = max(now - tick, 1e-9)
-        row["rollouts_per_s"] = row.pop("rollouts") / elapsed
-        if "simulated_s" in row:  # the objective reports what its rollouts simulated
-            row["sim_s_per_s"] = row.pop("simulated_s") / elapsed
-        row["wall_s"] = books.wall()
+        row = history_row(step, max(now - tick, 1e-9), books.wall())
         tick = now
-        books.evaluations += row.pop("evaluations")
+        books.evaluations += step.evaluations
         books.history.append(row)
         books.save(stage.name, plan, states, picks)
-        display.show_row(
-            bar, task, stage.progress(states[i])[0], row, isinstance(stage, SEARCH_STAGES)
-        )
+        display.show_row(bar, task, states[i].iteration, row, isinstance(stage, SEARCH_STAGES))
     return True
 
 
@@ -275,7 +280,7 @@ def _pick_run(
     objective: Objective,
     plan: tuple[Stage, ...],
     stage: Stage,
-    states: list[Any],
+    states: list[State],
     books: _Books,
     picks: list[pick.Pick],
     stop: Callable[[], bool],
@@ -299,7 +304,10 @@ def _pick_run(
 
 
 def _scored_with(
-    plan: tuple[Stage, ...], objectives: list[Objective], states: list[Any], picks: list[pick.Pick]
+    plan: tuple[Stage, ...],
+    objectives: list[Objective],
+    states: list[State],
+    picks: list[pick.Pick],
 ) -> Objective:
     """The objective the result was scored with: that of its pick's run of the stages (before the
     first pick, the latest stage's)."""
@@ -311,7 +319,7 @@ def _scored_with(
 
 
 def _results(
-    plan: tuple[Stage, ...], states: list[Any], k: int, attempt: int
+    plan: tuple[Stage, ...], states: list[State], k: int, attempt: int
 ) -> list[pick.Candidate]:
     """The results of one run of the stages, all scored on one objective: those of its last GA
     stage that has a state and of the stages after it (the refinement)."""
@@ -324,7 +332,7 @@ def _pick(
     cfg: Config,
     objective: Objective,
     plan: tuple[Stage, ...],
-    states: list[Any],
+    states: list[State],
     attempt: int,
     stop: Callable[[], bool],
 ) -> pick.Pick | None:
@@ -343,10 +351,10 @@ def _chosen(picks: list[pick.Pick]) -> pick.Pick:
     )
 
 
-def _map_rows(stage: DiscoveryStage, state: Any, objective: Objective) -> list[dict]:
+def _map_rows(stage: DiscoveryStage, state: State, objective: Objective) -> list[dict]:
     """A discovery stage's archive as map.csv rows; points as the objective's named parameters, if
     it names them (the walking model: its physical parameters)."""
-    rows = discovery.table(state, stage.cfg)
+    rows = discovery.table(state.inner, stage.cfg)
     if objective.parameters is None:
         return rows
     for row in rows:
@@ -359,7 +367,7 @@ def _finish(
     cfg: Config,
     objective: Objective,
     plan: tuple[Stage, ...],
-    states: list[Any],
+    states: list[State],
     books: _Books,
     complete: bool,
     picks: list[pick.Pick],
@@ -405,12 +413,12 @@ def _finish(
 def _summary(
     cfg: Config,
     objective: Objective,
-    ran: list[tuple[Stage, Any]],
+    ran: list[tuple[Stage, State]],
     books: _Books,
     complete: bool,
 ) -> dict[str, Any]:
     """The summary's fields of the stages run so far (the result's are added by `_take`)."""
-    by_stage = {s.name: s.summary(x) for s, x in ran}
+    by_stage = {s.name: summary_of(s, x) for s, x in ran}
     ga_ran = [s for s, _ in ran if isinstance(s, SEARCH_STAGES)]
     last = by_stage[ga_ran[-1].name]
     refined = [by_stage[s.name] for s, _ in ran if isinstance(s, RefineStage)]

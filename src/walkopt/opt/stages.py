@@ -1,10 +1,14 @@
-"""The search's stages behind one protocol: `init`, `step`, `done`, `result`, checkpoint both ways
-(`to_doc`, `from_doc`): GA stages, discovery (MAP-Elites) stages and the gradient refinement.
+"""The search's stages behind one protocol (`Stage`): `init` and `step` advance a stage's `State`
+(`step` by one unit of work: a GA generation, a refinement iteration), `result` hands its best
+points on (to the next stage as its start, and to the final pick), `to_doc` and `from_doc` write it
+into a checkpoint and read it back. The stages: GA stages, discovery (MAP-Elites) stages and the
+gradient refinement.
 
-A stage owns its state (a pytree or a small host record), returned from every call and never kept
-in the stage object. `step` advances it by one unit of work (a GA generation, a refinement
-iteration) and returns the history row of that unit (built by `history_row`). `result` hands the
-best points on: to the next stage as its start, and to the final pick.
+A stage object holds only its settings; its state is returned from every call and never kept in
+it. Beside the algorithm's own state, every `State` carries what the driver reads of any stage, and
+the functions here turn it into the driver's views, the same for every stage: whether the stage is
+`done`, its part of summary.json (`summary_of`), each step's history row (`history_row`, from what
+the `Step` did) and the stage's name in the display (`description`).
 """
 
 from __future__ import annotations
@@ -22,46 +26,84 @@ from walkopt.opt.objective import COUNTS, Objective
 from walkopt.opt.pick import Candidate
 
 
+@dataclasses.dataclass(frozen=True)
+class State:
+    """A stage's state: the algorithm's own (`inner`), the units of work done (generations,
+    refinement iterations) of the stage's `total`, and the stage's fields of summary.json."""
+
+    inner: Any  # ga.GAState, discovery.DiscoveryState, RefineProgress
+    iteration: int
+    total: int
+    summary: dict[str, Any]  # after the stage's name (`summary_of`)
+
+
+@dataclasses.dataclass(frozen=True)
+class Step:
+    """What one `step` did, for its history row (`history_row`)."""
+
+    stage: str  # the row's stage: the stage's name (a refinement's: NAME-N, for start point N)
+    iteration: int  # the row's iteration (a refinement's: of its start point)
+    values: dict[str, Any]  # the stage's own columns (best_cost and frac_walked in every stage)
+    rollouts: int
+    evaluations: int
+    simulated_s: float | None = None  # where the objective counts what its rollouts simulated
+
+
 class Stage(Protocol):
     """One stage of a search."""
 
     cfg: Config  # its settings (a GA stage's: the top level with its section overrides merged in)
-    name: str  # history rows and progress
+    name: str  # history rows, progress and summary
     attempt: int  # 0: the first run of the stages; N: restart N (`pick.restarts`)
     start_from: int | None  # the plan index whose result it starts around (None: the start point)
-    description: str  # progress display
-    init_evaluations: int  # evaluations `init` spends
+    algorithm: str  # what it runs: the GA's algorithm, MAP-Elites, the refinement's method
     starts: int  # how many of the previous stage's best points `init` takes
+    init_evaluations: int  # evaluations `init` spends
 
-    def init(self, objective: Objective, start: list[Candidate]) -> Any: ...
-    def step(self, objective: Objective, state: Any) -> tuple[Any, dict]: ...
-    def done(self, state: Any) -> bool: ...
-    def progress(self, state: Any) -> tuple[int, int]: ...
-    def result(self, state: Any, k: int) -> list[Candidate]: ...
-    def summary(self, state: Any) -> dict: ...
-    def to_doc(self, state: Any) -> Any: ...
-    def from_doc(self, doc: Any, dim: int) -> Any: ...
+    def init(self, objective: Objective, start: list[Candidate]) -> State: ...
+    def step(self, objective: Objective, state: State) -> tuple[State, Step]: ...
+    def result(self, state: State, k: int) -> list[Candidate]: ...
+    def to_doc(self, state: State) -> Any: ...
+    def from_doc(self, doc: Any, dim: int) -> State: ...
 
 
-def history_row(stage: str, iteration: int, rollouts: int, evaluations: int, **values: Any) -> dict:
-    """A step's history row: the fields every stage gives around the stage's own `values`."""
-    return {
-        "stage": stage,
-        "iteration": iteration,
-        **values,
-        "rollouts": rollouts,
-        "evaluations": evaluations,
-    }
+def done(state: State) -> bool:
+    """Whether the stage has done all its work."""
+    return state.iteration >= state.total
 
 
-def counted_row(
+def description(stage: Stage) -> str:
+    """The stage in the progress display and the resume message: NAME (ALGORITHM), or for a
+    refinement `refine METHOD`."""
+    if isinstance(stage, RefineStage):
+        return f"refine {stage.algorithm}"
+    return f"{stage.name} ({stage.algorithm})"
+
+
+def summary_of(stage: Stage, state: State) -> dict[str, Any]:
+    """The stage's entry in summary.json's stages."""
+    return {"stage": stage.name, **state.summary}
+
+
+def history_row(step: Step, elapsed_s: float, wall_s: float) -> dict[str, Any]:
+    """A step's history row: stage, iteration, the stage's own columns, then the step's pace over
+    the `elapsed_s` it took (rollouts and, where counted, simulated seconds per second) and the
+    run's wall time."""
+    row = {"stage": step.stage, "iteration": step.iteration, **step.values}
+    row["rollouts_per_s"] = step.rollouts / elapsed_s
+    if step.simulated_s is not None:
+        row["sim_s_per_s"] = step.simulated_s / elapsed_s
+    row["wall_s"] = wall_s
+    return row
+
+
+def _counted(
     stage: str, iteration: int, candidates: int, counted: Mapping[str, float], **values: Any
-) -> dict:
-    """The history row of a step that scored `candidates`, with the rollouts and simulated seconds
-    the objective counted for them (`COUNTS` of `counted`), where it counts them."""
-    simulated = {"simulated_s": counted["simulated_s"]} if "simulated_s" in counted else {}
+) -> Step:
+    """The step of a population stage that scored `candidates`, with the rollouts and simulated
+    seconds the objective counted for them (`COUNTS` of `counted`), where it counts them."""
     rollouts = round(counted.get("rollouts", candidates))
-    return history_row(stage, iteration, rollouts, candidates, **simulated, **values)
+    return Step(stage, iteration, values, rollouts, candidates, counted.get("simulated_s"))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,79 +118,73 @@ class GAStage:
     start_from: int | None = None
 
     @property
-    def description(self) -> str:
-        return f"{self.name} ({self.cfg.ga.algorithm})"
-
-    @property
-    def init_evaluations(self) -> int:
-        return self.cfg.ga.population
+    def algorithm(self) -> str:
+        return self.cfg.ga.algorithm
 
     @property
     def starts(self) -> int:
         return self.cfg.ga.starts
 
-    def init(self, objective: Objective, start: list[Candidate]) -> ga.GAState:
-        """Evaluate the initial population around the best start point (or objective.x0, when
+    @property
+    def init_evaluations(self) -> int:
+        return self.cfg.ga.population
+
+    def init(self, objective: Objective, start: list[Candidate]) -> State:
+        """Evaluate the initial population around the best start points (or objective.x0, when
         `start` is empty)."""
         key = jax.random.PRNGKey(self.cfg.ga.seed)
         if self.index:
             key = jax.random.fold_in(key, self.index)
         centers = None
         if start:
-            centers = np.stack([np.asarray(c.x, np.float32) for c in start[: self.cfg.ga.starts]])
-        return jax.block_until_ready(ga.init(key, objective, self.cfg.ga, centers))
+            centers = np.stack([np.asarray(c.x, np.float32) for c in start[: self.starts]])
+        return self._state(jax.block_until_ready(ga.init(key, objective, self.cfg.ga, centers)))
 
-    def step(self, objective: Objective, state: ga.GAState) -> tuple[ga.GAState, dict]:
-        """One generation; its history row."""
-        state, info = ga.generation(state, objective.evaluate)
-        state = jax.block_until_ready(state)
-        population = self.cfg.ga.population
-        row = counted_row(
+    def step(self, objective: Objective, state: State) -> tuple[State, Step]:
+        """One generation."""
+        inner, info = ga.generation(state.inner, objective.evaluate)
+        inner = jax.block_until_ready(inner)
+        step = _counted(
             self.name,
-            int(state.generation),
-            population,
+            int(inner.generation),
+            self.cfg.ga.population,
             info,
             best_cost=float(info["best_cost"]),
             median_cost=float(info["median_cost"]),
             frac_walked=float(info["frac_walked"]),
             cost=float(info["generation_best_cost"]),
         )
-        return state, row
+        return self._state(inner), step
 
-    def done(self, state: ga.GAState) -> bool:
-        return int(state.generation) >= self.cfg.ga.generations
-
-    def progress(self, state: ga.GAState) -> tuple[int, int]:
-        return int(state.generation), self.cfg.ga.generations
-
-    def result(self, state: ga.GAState, k: int) -> list[Candidate]:
-        """The k best distinct points found, best first, labelled ga-1, ga-2, ..."""
-        xs, costs = ga.top_candidates(state, k)
+    def result(self, state: State, k: int) -> list[Candidate]:
+        """The k best distinct points found, best first, labelled NAME-1, NAME-2, ..."""
+        xs, costs = ga.top_candidates(state.inner, k)
         return [
             Candidate(f"{self.name}-{i + 1}", x, float(c))
             for i, (x, c) in enumerate(zip(xs, costs))
         ]
 
-    def summary(self, state: ga.GAState) -> dict:
-        return {
-            "stage": self.name,
-            "algorithm": self.cfg.ga.algorithm,
-            "generations": int(state.generation),
-            "best_cost": float(state.best_cost),
+    def to_doc(self, state: State) -> list[np.ndarray]:
+        return ga.to_numpy(state.inner)
+
+    def from_doc(self, doc: list[np.ndarray], dim: int) -> State:
+        return self._state(ga.from_numpy(doc, dim, self.cfg.ga))
+
+    def _state(self, inner: ga.GAState) -> State:
+        generations = int(inner.generation)
+        summary = {
+            "algorithm": self.algorithm,
+            "generations": generations,
+            "best_cost": float(inner.best_cost),
             "timestep_s": float(self.cfg.simulation.timestep_s),
         }
-
-    def to_doc(self, state: ga.GAState) -> list[np.ndarray]:
-        return ga.to_numpy(state)
-
-    def from_doc(self, doc: list[np.ndarray], dim: int) -> ga.GAState:
-        return ga.from_numpy(doc, dim, self.cfg.ga)
+        return State(inner, generations, self.cfg.ga.generations, summary)
 
 
 @dataclasses.dataclass(frozen=True)
 class DiscoveryStage:
     """MAP-Elites (`walkopt.opt.discovery`) for a fixed number of generations, from a population
-    around the previous stage's best point (the objective's start point in the first stage)."""
+    around the previous stage's best points (the objective's start point in the first stage)."""
 
     cfg: Config
     name: str = "discovery"
@@ -157,58 +193,50 @@ class DiscoveryStage:
     start_from: int | None = None
 
     @property
-    def description(self) -> str:
-        return f"{self.name} (MAP-Elites)"
-
-    @property
-    def init_evaluations(self) -> int:
-        return self.cfg.discovery.batch
+    def algorithm(self) -> str:
+        return "MAP-Elites"
 
     @property
     def starts(self) -> int:
         return self.cfg.discovery.starts
 
-    def init(self, objective: Objective, start: list[Candidate]) -> discovery.DiscoveryState:
+    @property
+    def init_evaluations(self) -> int:
+        return self.cfg.discovery.batch
+
+    def init(self, objective: Objective, start: list[Candidate]) -> State:
         """Evaluate the initial population around the previous stage's best `discovery.starts`
         points (or objective.x0, when `start` is empty)."""
         centers = [c.x for c in start[: self.starts]] if start else [objective.x0]
-        return discovery.init(objective, self.cfg, np.asarray(centers, np.float32))
+        return self._state(discovery.init(objective, self.cfg, np.asarray(centers, np.float32)))
 
-    def step(
-        self, objective: Objective, state: discovery.DiscoveryState
-    ) -> tuple[discovery.DiscoveryState, dict]:
-        state, row = discovery.generation(objective, self.cfg, state)
+    def step(self, objective: Objective, state: State) -> tuple[State, Step]:
+        """One generation."""
+        inner, row = discovery.generation(objective, self.cfg, state.inner)
         counted = {k: row.pop(k) for k in COUNTS if k in row}
-        return state, counted_row(
-            self.name, state.generation, self.cfg.discovery.batch, counted, **row
-        )
+        step = _counted(self.name, inner.generation, self.cfg.discovery.batch, counted, **row)
+        return self._state(inner), step
 
-    def done(self, state: discovery.DiscoveryState) -> bool:
-        return state.generation >= self.cfg.discovery.generations
+    def result(self, state: State, k: int) -> list[Candidate]:
+        return discovery.result(state.inner, k, self.name)
 
-    def progress(self, state: discovery.DiscoveryState) -> tuple[int, int]:
-        return state.generation, self.cfg.discovery.generations
+    def to_doc(self, state: State) -> dict:
+        return discovery.to_doc(state.inner)
 
-    def result(self, state: discovery.DiscoveryState, k: int) -> list[Candidate]:
-        return discovery.result(state, k, self.name)
+    def from_doc(self, doc: dict, dim: int) -> State:
+        return self._state(discovery.from_doc(doc, self.cfg, dim))
 
-    def summary(self, state: discovery.DiscoveryState) -> dict:
-        a = state.archive
-        return {
-            "stage": self.name,
-            "algorithm": "MAP-Elites",
-            "generations": state.generation,
+    def _state(self, inner: discovery.DiscoveryState) -> State:
+        a = inner.archive
+        summary = {
+            "algorithm": self.algorithm,
+            "generations": inner.generation,
             "best_cost": float(a.cost[a.filled].min()),
             "cells": int(a.filled.size),
             "walker_cells": int(a.walked.sum()),
             "timestep_s": float(self.cfg.simulation.timestep_s),
         }
-
-    def to_doc(self, state: discovery.DiscoveryState) -> dict:
-        return discovery.to_doc(state)
-
-    def from_doc(self, doc: dict, dim: int) -> discovery.DiscoveryState:
-        return discovery.from_doc(doc, self.cfg, dim)
+        return State(inner, inner.generation, self.cfg.discovery.generations, summary)
 
 
 SEARCH_STAGES = (GAStage, DiscoveryStage)
@@ -234,94 +262,88 @@ class RefineStage:
     name: str = "refine"
     attempt: int = 0
     start_from: int | None = None
+    init_evaluations: int = 0  # each start point is evaluated in its first `step`
 
     @property
-    def description(self) -> str:
-        return f"refine {self.cfg.refine.method}"
-
-    init_evaluations: int = 0  # each start point is evaluated in its first `step`
+    def algorithm(self) -> str:
+        return self.cfg.refine.method
 
     @property
     def starts(self) -> int:
         return self.cfg.refine.top_k
 
-    def init(self, objective: Objective, start: list[Candidate]) -> RefineProgress:
+    def init(self, objective: Objective, start: list[Candidate]) -> State:
         """Take the best `top_k` start points (none if the refinement is off)."""
         r = self.cfg.refine
         k = 0 if r.method == "none" or r.iterations == 0 else r.top_k
         starts = np.asarray([c.x for c in start[:k]], np.float32).reshape(-1, objective.dim)
-        return RefineProgress(starts, 0, None, ())
+        return self._state(RefineProgress(starts, 0, None, ()))
 
-    def step(self, objective: Objective, state: RefineProgress) -> tuple[RefineProgress, dict]:
+    def step(self, objective: Objective, state: State) -> tuple[State, Step]:
         """One iteration on the current start point (started first if it is new)."""
-        r = self.cfg.refine
-        current, rollouts, evaluations = state.current, refine.rollouts_per_step(r), 1
+        r, at = self.cfg.refine, state.inner
+        current, rollouts, evaluations = at.current, refine.rollouts_per_step(r), 1
         if current is None:
-            current = jax.block_until_ready(
-                refine.refine_init(objective, state.starts[state.index], r)
-            )
+            current = jax.block_until_ready(refine.refine_init(objective, at.starts[at.index], r))
             rollouts, evaluations = 2 * rollouts, 2
         current, info = refine.refine_step(objective, current, r)
         current = jax.block_until_ready(current)
-        row = history_row(
-            f"{self.name}-{state.index + 1}",
-            int(current.iteration),
-            rollouts,
-            evaluations,
-            best_cost=float(current.cost),
-            frac_walked=float(current.walked),
-            cost=float(info["candidate_cost"]),
-            followed_value=float(info["value"]),
-            grad_norm=float(info["grad_norm"]),
-            accepted=bool(info["accepted"]),
+        values = {
+            "best_cost": float(current.cost),
+            "frac_walked": float(current.walked),
+            "cost": float(info["candidate_cost"]),
+            "followed_value": float(info["value"]),
+            "grad_norm": float(info["grad_norm"]),
+            "accepted": bool(info["accepted"]),
+        }
+        step = Step(
+            f"{self.name}-{at.index + 1}", int(current.iteration), values, rollouts, evaluations
         )
         if int(current.iteration) < r.iterations and not bool(current.done):
-            return dataclasses.replace(state, current=current), row
+            return self._state(dataclasses.replace(at, current=current)), step
         finished = {
             "x": np.asarray(jax.nn.sigmoid(current.z)),
             "cost": float(current.cost),
             "walked": bool(current.walked),
         }
-        return RefineProgress(state.starts, state.index + 1, None, (*state.results, finished)), row
+        at = RefineProgress(at.starts, at.index + 1, None, (*at.results, finished))
+        return self._state(at), step
 
-    def done(self, state: RefineProgress) -> bool:
-        return state.index >= len(state.starts)
-
-    def progress(self, state: RefineProgress) -> tuple[int, int]:
-        iterations = self.cfg.refine.iterations
-        current = 0 if state.current is None else int(state.current.iteration)
-        return state.index * iterations + current, len(state.starts) * iterations
-
-    def result(self, state: RefineProgress, k: int) -> list[Candidate]:
-        """Every refined point, labelled refine-1, refine-2, ... in the order of their starts."""
+    def result(self, state: State, k: int) -> list[Candidate]:
+        """Every refined point, labelled NAME-1, NAME-2, ... in the order of their starts."""
         return [
             Candidate(f"{self.name}-{i + 1}", np.asarray(r["x"]), r["cost"])
-            for i, r in enumerate(state.results)
+            for i, r in enumerate(state.inner.results)
         ]
 
-    def summary(self, state: RefineProgress) -> dict:
+    def to_doc(self, state: State) -> dict:
+        at = state.inner
         return {
-            "stage": self.name,
-            "method": self.cfg.refine.method,
-            "refined": len(state.results),
-            "best_cost": min((r["cost"] for r in state.results), default=None),
+            "starts": at.starts,
+            "index": at.index,
+            "current": None if at.current is None else refine.to_numpy(at.current),
+            "results": list(at.results),
         }
 
-    def to_doc(self, state: RefineProgress) -> dict:
-        return {
-            "starts": state.starts,
-            "index": state.index,
-            "current": None if state.current is None else refine.to_numpy(state.current),
-            "results": list(state.results),
-        }
-
-    def from_doc(self, doc: dict, dim: int) -> RefineProgress:
+    def from_doc(self, doc: dict, dim: int) -> State:
         current = doc["current"]
-        return RefineProgress(
-            starts=np.asarray(doc["starts"], np.float32).reshape(-1, dim),
-            index=int(doc["index"]),
-            current=None if current is None else refine.from_numpy(current, dim, self.cfg.refine),
-            results=tuple(doc["results"]),
+        if current is not None:
+            current = refine.from_numpy(current, dim, self.cfg.refine)
+        starts = np.asarray(doc["starts"], np.float32).reshape(-1, dim)
+        return self._state(
+            RefineProgress(starts, int(doc["index"]), current, tuple(doc["results"]))
+        )
+
+    def _state(self, inner: RefineProgress) -> State:
+        iterations = self.cfg.refine.iterations
+        current = 0 if inner.current is None else int(inner.current.iteration)
+        summary = {
+            "method": self.algorithm,
+            "refined": len(inner.results),
+            "best_cost": min((r["cost"] for r in inner.results), default=None),
+        }
+        return State(
+            inner, inner.index * iterations + current, len(inner.starts) * iterations, summary
         )
 
 
