@@ -538,3 +538,15 @@ def test_the_hip_range_and_swing_flexion_peak_against_winters():
     assert hip["model"]["range_deg"] == pytest.approx(curve.max() - curve.min())
     text = markdown(gait.summarize(trace))
     assert "Hip: range 64.1" in text and "(Winter: 32.820)" in text
+
+
+def test_the_report_names_the_hip_controller(tmp_path):
+    from walkopt.analysis import report as report_mod
+    from walkopt.model.vocab import HIP_CONTROLLERS
+
+    assert tuple(report_mod.HIP_CONTROLLERS) == HIP_CONTROLLERS
+    (tmp_path / "config.yaml").write_text("control:\n  hip: reflex\n")
+    assert report_mod.controller_line(tmp_path)[0].startswith("Hip controller: `reflex`")
+    (tmp_path / "config.yaml").write_text("control:\n  hip: pid\n")
+    assert report_mod.controller_line(tmp_path) == []
+    assert "Hip controller: `paper`" in report_mod.controller_line(EXAMPLE)[0]

@@ -23,7 +23,7 @@ from typing import Any, NamedTuple, TypeVar
 import numpy as np
 from matplotlib.figure import Figure
 
-from walkopt import files, manifest
+from walkopt import config, files, manifest
 from walkopt.analysis import gait
 from walkopt.analysis.export import FORCES, MOTION, opensim_files
 from walkopt.analysis.figures import (
@@ -474,7 +474,7 @@ def build_report(
     left_out.update(_summary_gaps(run_dir / "summary.json", summary))
     not_computed = [f"{'; '.join(parts)}. Why: {why}" for why, parts in left_out.items()]
 
-    sections = [f"# Gait report: {run_dir.resolve().name}"]
+    sections = [f"# Gait report: {run_dir.resolve().name}", *controller_line(run_dir)]
     if not_computed:
         sections.append("\n".join(["## Not computed", "", *(f"- {line}" for line in not_computed)]))
     if result is None:
@@ -494,6 +494,22 @@ def build_report(
     sections.append(_figures_markdown(made, bool(opensim)))
     made[MARKDOWN] = ("\n\n".join(sections) + "\n").encode()
     return Report({k: v for k, v in made.items() if v is not None}, not_computed)
+
+
+HIP_CONTROLLERS = {
+    "paper": "the paper's PD laws, eq. 4-5",
+    "reflex": "stance balance gated by leg load and swing reflexes after Geyer & Herr 2010",
+}
+
+
+def controller_line(run_dir: Path) -> list[str]:
+    """The report's line naming the run's hip controller (`control.hip` of its config.yaml), or
+    none when the folder has no config that loads."""
+    try:
+        hip = config.load_config(run_dir / "config.yaml").control.hip
+    except config.ConfigError:
+        return []
+    return [f"Hip controller: `{hip}` ({HIP_CONTROLLERS[hip]}; docs/model.md, control)."]
 
 
 def _summary_gaps(summary_path: Path, summary: Mapping[str, Any]) -> dict[str, list[str]]:
