@@ -144,6 +144,15 @@ def _hip_lines(hip: Mapping[str, Mapping[str, float]] | None) -> list[str]:
     ]
 
 
+def _joint_row(joint: str, angle: Mapping[str, float], moment: Mapping[str, float]) -> str:
+    """A row of the joint agreement table: angle and moment r and RMSE."""
+    num = gait.fmt
+    return (
+        f"| {joint} | {num(angle['r'])} | {num(angle['rmse'])} | {num(moment['r'])} | "
+        f"{num(moment['rmse'])} |"
+    )
+
+
 def markdown(result: Mapping[str, Any]) -> str:
     """Table I and the agreement tables of a `analysis.summarize` result, as markdown."""
     g, num = result["gait"], gait.fmt
@@ -165,11 +174,7 @@ def markdown(result: Mapping[str, Any]) -> str:
         "| joint | angle r | angle RMSE (deg) | moment r | moment RMSE (N·m/kg) |",
         "|---|---|---|---|---|",
     ]
-    for j in JOINTS:
-        a, m = result["angle_deg"][j], result["moment_nm_per_kg"][j]
-        lines.append(
-            f"| {j} | {num(a['r'])} | {num(a['rmse'])} | {num(m['r'])} | {num(m['rmse'])} |"
-        )
+    lines += [_joint_row(j, result["angle_deg"][j], result["moment_nm_per_kg"][j]) for j in JOINTS]
     lines += _knee_lines(result["knee"])
     lines += _hip_lines(result.get("hip"))
     lines += [
