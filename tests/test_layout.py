@@ -125,10 +125,14 @@ def test_no_function_is_over_60_lines():
 
 def test_parameter_pytree_has_the_table_order():
     names = [f.name for f in params.Params.__dataclass_fields__.values()]
-    assert tuple(names) == params.NAMES
-    p = params.Params.from_vector(params.defaults())
-    for i, name in enumerate(params.NAMES):
-        assert float(getattr(p, name)) == np.float32(params.defaults()[i])
+    assert tuple(names) == tuple(p.name for p in params.DECLARED)
+    assert params.NAMES == tuple(n for n in names if params.space("paper").index.get(n) is not None)
+    for sp in params.SPACES.values():
+        x = sp.literature()
+        p = sp.params(x)
+        for i, name in enumerate(sp.names):
+            assert float(getattr(p, name)) == np.float32(x[i])
+        assert all(getattr(p, n) is None for n in names if n not in sp.index)
 
 
 def test_the_model_record_lists_every_parameter_as_declared():
@@ -145,5 +149,17 @@ def test_the_model_record_lists_every_parameter_as_declared():
             [p.literature, p.default, p.lower, p.upper],
             rtol=5e-3,
             atol=0.0,
+        ), p.name
+        assert scale == ("log" if p.log else "linear"), p.name
+    for p in params.space("reflex").parameters:  # its own rows: no default column
+        if p.hip != "reflex":
+            continue
+        unit = re.escape(p.unit)
+        row = re.search(rf"^\| `{p.name}` \| {unit} \|(.*)$", doc, re.MULTILINE)
+        assert row, p.name
+        literature, bounds, scale = (c.strip() for c in row.group(1).split("|")[:3])
+        lower, upper = (float(b) for b in bounds.split(".."))
+        assert np.allclose(
+            [float(literature.split()[0]), lower, upper], [p.literature, p.lower, p.upper]
         ), p.name
         assert scale == ("log" if p.log else "linear"), p.name

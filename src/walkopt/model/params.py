@@ -235,7 +235,7 @@ DECLARED: tuple[Parameter, ...] = (
     ),
     Parameter(
         "l_off_hfl",
-        "1",
+        "l_opt",
         0.60,
         math.nan,
         0.3,
