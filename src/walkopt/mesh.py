@@ -6,6 +6,10 @@ Below both the walking problem (its batch runner places its populations so) and 
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+from typing import ParamSpec, TypeVar
+
 import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
@@ -24,3 +28,24 @@ def population_sharding(size: int) -> NamedSharding | None:
     if n == 1 or size % n:
         return None
     return NamedSharding(mesh(), PartitionSpec(POPULATION_AXIS))
+
+
+A = ParamSpec("A")
+R = TypeVar("R")
+
+
+def synced(program: Callable[A, R]) -> Callable[A, R]:
+    """`program` (a jitted function), returning only once its results are computed.
+
+    A program split over host CPU devices that is queued behind another (its input still being
+    computed) can leave one device waiting at its collective for good: 200 chained calls of a
+    jitted sort over 2 host devices stop at the first all-gather every time on a busy 2-core
+    machine, and finish when each call is waited for (tests/test_mesh.py). So every program of a
+    population split over devices runs alone: one in flight at a time.
+    """
+
+    @functools.wraps(program)
+    def run(*args: A.args, **kwargs: A.kwargs) -> R:
+        return jax.block_until_ready(program(*args, **kwargs))
+
+    return run

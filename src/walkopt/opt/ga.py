@@ -35,6 +35,7 @@ from evosax.algorithms.distribution_based.base import DistributionBasedAlgorithm
 from flax import struct
 
 from walkopt.config import GA
+from walkopt.mesh import synced
 from walkopt.opt.checkpoint import state_from_numpy, state_to_numpy
 from walkopt.opt.objective import Objective, counts, sanitize
 from walkopt.opt.sharding import constrain_population, place_replicated, replicate
@@ -168,6 +169,7 @@ def from_numpy(leaves: list[np.ndarray], dim: int, cfg: GA) -> GAState:
     return place_replicated(state_from_numpy(leaves, template(dim, cfg), "GA state"))
 
 
+@synced
 @jax.jit
 def _ask(state: GAState) -> tuple[jax.Array, GAState]:
     """New population, clipped to the box and split over the devices."""
@@ -177,6 +179,7 @@ def _ask(state: GAState) -> tuple[jax.Array, GAState]:
     return x, replicate(state.replace(es_state=_strong(es_state), key=key))
 
 
+@synced
 @jax.jit
 def _tell(
     state: GAState, x: jax.Array, raw_cost: jax.Array, raw_walked: jax.Array

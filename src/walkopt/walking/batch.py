@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from walkopt.config import Config
-from walkopt.mesh import population_sharding
+from walkopt.mesh import population_sharding, synced
 from walkopt.model import cost as cost_mod
 from walkopt.model import params, sim, start
 from walkopt.model.state import SimConfig, Simulator, State
@@ -53,7 +53,7 @@ class BatchRunner:
         init, advance = programs(s, self.chunk_steps)
         object.__setattr__(self, "_init", init)
         object.__setattr__(self, "_advance", advance)
-        object.__setattr__(self, "_metrics", jax.jit(lambda st: metrics(s, st, bands)))
+        object.__setattr__(self, "_metrics", synced(jax.jit(lambda st: metrics(s, st, bands))))
 
     def bucket(self, n: int, full: int) -> int:
         """The batch size for n walkers still going out of a batch of `full`: the smallest power
@@ -132,7 +132,7 @@ def programs(s: Simulator, chunk_steps: int) -> tuple[Callable, Callable]:
     sp = params.space(s.cfg.hip_control)
     init = jax.vmap(lambda p, v: start.init(s, sp.params(p), v))
     advance = jax.vmap(lambda st, p: sim.run(s, st, sp.params(p), chunk_steps))
-    return jax.jit(init), jax.jit(advance)
+    return synced(jax.jit(init)), synced(jax.jit(advance))
 
 
 @functools.lru_cache(maxsize=8)
@@ -183,17 +183,18 @@ def _gather(n: int) -> Callable:
     """(tree, idx) -> the walkers idx [n] of each batched array in `tree`, split over the devices
     by the same program.
 
-    One program per chunk, not one transfer per leaf: with a program queued per leaf of the state,
-    the host ran dozens of programs ahead of the devices, and a busy machine stopped for good when
-    one device's launch of a collective waited for a free queue slot while the other device waited
-    for it at the collective (docs/configuration.md, `devices`).
+    One program per chunk, not one transfer per leaf, and each waited for (`mesh.synced`): a
+    program queued behind another can leave one device waiting at its collective for good.
     """
-    return jax.jit(
-        lambda tree, idx: jax.tree.map(lambda x: x[idx], tree),
-        out_shardings=population_sharding(n),
+    return synced(
+        jax.jit(
+            lambda tree, idx: jax.tree.map(lambda x: x[idx], tree),
+            out_shardings=population_sharding(n),
+        )
     )
 
 
+@synced
 @jax.jit
 def _scatter(tree: State, sub: State, idx: jax.Array) -> State:
     """Write the walkers of `sub` back into `tree` at idx; out-of-range entries (padding) are dropped.
