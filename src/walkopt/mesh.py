@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from typing import ParamSpec, TypeVar
+from typing import Any
 
 import jax
 import numpy as np
@@ -30,12 +30,9 @@ def population_sharding(size: int) -> NamedSharding | None:
     return NamedSharding(mesh(), PartitionSpec(POPULATION_AXIS))
 
 
-A = ParamSpec("A")
-R = TypeVar("R")
-
-
-def synced(program: Callable[A, R]) -> Callable[A, R]:
-    """`program` (a jitted function), returning only once its results are computed.
+class synced:  # lower case: used as a decorator, like functools.cache
+    """A jitted program that returns only once its results are computed; its other attributes
+    (`lower`, `_cache_size`, ...) are the program's.
 
     A program split over host CPU devices that is queued behind another (its input still being
     computed) can leave one device waiting at its collective for good: 200 chained calls of a
@@ -44,8 +41,12 @@ def synced(program: Callable[A, R]) -> Callable[A, R]:
     population split over devices runs alone: one in flight at a time.
     """
 
-    @functools.wraps(program)
-    def run(*args: A.args, **kwargs: A.kwargs) -> R:
-        return jax.block_until_ready(program(*args, **kwargs))
+    def __init__(self, program: Callable[..., Any]) -> None:
+        self.program = program
+        functools.update_wrapper(self, program)
 
-    return run
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return jax.block_until_ready(self.program(*args, **kwargs))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.program, name)
