@@ -44,6 +44,8 @@ def main() -> int:
         s = dataclasses.replace(runner.s, lim=contact.JointLimits(k=args.stop_stiffness))
         runner = dataclasses.replace(runner, s=s)
     factors = np.linspace(1.0 - args.band, 1.0 + args.band, args.starts, dtype=np.float32)
+    if args.starts == 1:  # the nominal start alone
+        factors = np.ones(1, np.float32)
     nominal = int(np.argmin(np.abs(factors - 1.0)))
     p = np.repeat(np.asarray(sets, np.float32), args.starts, 0)
     _, m = runner.run(p, speed=np.tile(factors, len(sets)))
