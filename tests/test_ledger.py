@@ -32,8 +32,8 @@ def _random_sets(n: int, seed: int = 0, hip: str = "paper") -> np.ndarray:
     return np.asarray(sp.to_physical(x), np.float32)
 
 
-def _books(p: np.ndarray, seconds: float, hip: str = "paper") -> ledger.Ledger:
-    s = sim.build(sim.SimConfig(time_limit=seconds, hip_control=hip))
+def _books(p: np.ndarray, seconds: float, hip: str = "paper", on_hs: bool = False) -> ledger.Ledger:
+    s = sim.build(sim.SimConfig(time_limit=seconds, hip_control=hip, hip_switch_on_hs=on_hs))
     sp = params.space(hip)
     run = jax.jit(jax.vmap(lambda q: sim.rollout(s, sp.params(q)).metrics))
     return run(jnp.asarray(np.atleast_2d(p)))
@@ -62,12 +62,21 @@ def test_books_close_for_64_random_parameter_sets():
     assert np.asarray(m.steps).max() >= 1  # they move, so the books have something to close
 
 
+def test_books_close_for_the_reflex_jobs_walker():
+    """The reflex hip controller's verified walker (configs/reflex.yaml, seed 0) over its 10 cycles."""
+    results = EXAMPLES.parent / "benchmarks" / "results"
+    p = params.load_json(results / "reflex_job_seed0_best_params.json", params.space("reflex"))
+    m = _books(np.asarray(p, np.float32), 14.0, "reflex", on_hs=True)  # the job's hip switch
+    assert_books_close(m)
+    assert int(np.asarray(m.cycles)[0]) == 10 and not bool(np.asarray(m.fallen)[0])
+
+
 def test_books_close_under_the_reflex_hip_controller():
     """The literature set and 31 random sets of the reflex controller's box: its stimulation only
     drives the hip muscles, whose CE work the books already hold."""
     sp = params.space("reflex")
     p = np.concatenate([sp.literature()[None], _random_sets(31, seed=1, hip="reflex")])
-    m = _books(np.asarray(p, np.float32), 6.0, "reflex")
+    m = _books(np.asarray(p, np.float32), 6.0, "reflex", on_hs=True)
     assert_books_close(m)
     assert np.asarray(m.steps).max() >= 1
     assert float(np.asarray(jnp.sum(m.ledger.work.ce_pos, -1)).max()) > 50.0  # the muscles work
