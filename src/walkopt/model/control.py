@@ -243,6 +243,12 @@ def soleus_stimulation(
     return jnp.clip(s, S_MIN, S_MAX)
 
 
+def hat_pd(hat: jnp.ndarray, p: Params) -> jnp.ndarray:
+    """Paper eq. 4's u = k_p,H (theta_H - theta_H,ref) + k_d,H theta_H_dot of the delayed HAT
+    (pitch, rate)."""
+    return p.kp_h * (hat[0] - p.theta_h_ref) + p.kd_h * hat[1]
+
+
 def hip_stimulation(
     hip_state: jnp.ndarray,
     hat: jnp.ndarray,
@@ -255,11 +261,11 @@ def hip_stimulation(
 
     hat = delayed (pitch, pitch rate) of the HAT, forward lean +; thigh = delayed (angle, rate) [2, 2]
     of each thigh w.r.t. the vertical, forward +; the gains and references are p's kp_h, kd_h,
-    theta_h_ref (HAT) and kp_t, kd_t, theta_t_ref (thigh). u = k_p (theta - theta_ref) + k_d theta_dot: u > 0 (leaning/swung too far forward)
-    stimulates the extensor, u < 0 the flexor. `weight`: the `Switching.weight` carrier of hip
-    state 2 (`model.timing`), if any.
+    theta_h_ref (HAT) and kp_t, kd_t, theta_t_ref (thigh). u = k_p (theta - theta_ref) +
+    k_d theta_dot: u > 0 (leaning/swung too far forward) stimulates the extensor, u < 0 the flexor.
+    `weight`: the `Switching.weight` carrier of hip state 2 (`model.timing`), if any.
     """
-    u_hat = p.kp_h * (hat[0] - p.theta_h_ref) + p.kd_h * hat[1]
+    u_hat = hat_pd(hat, p)
     u_thigh = p.kp_t * (thigh[..., 0] - p.theta_t_ref) + p.kd_t * thigh[..., 1]
     u = jnp.where(hip_state == 2, u_hat, u_thigh)
     if weight is not None:
@@ -300,7 +306,7 @@ def reflex_hip_stimulation(
     and HEX fibre force in F_max, and theta_TO = `lean_to`. `weight`: the `Switching.weight` carrier of hip
     state 2 (`model.timing`), if any.
     """
-    u = (p.kp_h * (hat[0] - p.theta_h_ref) + p.kd_h * hat[1]) * jnp.minimum(load, 1.0)
+    u = hat_pd(hat, p) * jnp.minimum(load, 1.0)
     stretch = jnp.maximum(muscles[:, 0] - p.l_off_hfl, 0.0)
     swing_hfl = cc.s0 + p.k_lean * (lean_to - p.theta_h_ref) + p.g_hfl * stretch
     swing_hex = cc.s0 + p.g_hex * muscles[:, 1]
