@@ -63,7 +63,7 @@ def test_books_close_for_64_random_parameter_sets():
 
 
 def test_books_close_for_the_reflex_jobs_walker():
-    """The reflex hip controller's verified walker (configs/reflex.yaml, seed 0) over its 10 cycles."""
+    """The reflex hip controller's verified walker (configs/reflex.yaml, seed 0), 10 cycles."""
     results = EXAMPLES.parent / "benchmarks" / "results"
     p = params.load_json(results / "reflex_job_seed0_best_params.json", params.space("reflex"))
     m = _books(np.asarray(p, np.float32), 14.0, "reflex", on_hs=True)  # the job's hip switch

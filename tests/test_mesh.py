@@ -1,4 +1,5 @@
-"""Programs over two host devices: chained calls through `mesh.synced` never stop at a collective."""
+"""Programs over two host devices: chained calls through `mesh.synced` never stop at a
+collective."""
 
 import subprocess
 import sys

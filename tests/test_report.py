@@ -528,14 +528,14 @@ def test_the_hip_range_and_swing_flexion_peak_against_winters():
     """The example walker's hip swings through 64 deg (Winter's: 32.8) and flexes to 46 deg at 80 %
     of the cycle in swing (Winter's: 21.9 deg at 88 %); Winter's figures are its curve's own."""
     trace = dict(np.load(EXAMPLE / "trace.npz"))
-    hip = gait.hip_mechanics_against_winter(trace)
+    curve = gait.joint_curves(trace)["angle_deg"][0]
+    hip = gait.hip_mechanics_against_winter(curve)
     assert hip["winter"]["range_deg"] == pytest.approx(32.82)
     assert hip["winter"]["swing_flexion_peak_deg"] == pytest.approx(21.87)
     assert hip["winter"]["swing_flexion_peak_pct"] == 88.0
     assert 60.0 < hip["model"]["range_deg"] < 68.0
     assert 42.0 < hip["model"]["swing_flexion_peak_deg"] < 50.0
-    curve = gait.joint_curves(trace)["angle_deg"][0][:, 0]
-    assert hip["model"]["range_deg"] == pytest.approx(curve.max() - curve.min())
+    assert hip["model"]["range_deg"] == pytest.approx(curve[:, 0].max() - curve[:, 0].min())
     text = markdown(gait.summarize(trace))
     assert "Hip: range 64.1" in text and "(Winter: 32.820)" in text
 

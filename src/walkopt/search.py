@@ -9,8 +9,8 @@ partial results and exit with 130 / 143; `--resume RUN_DIR` continues such a run
 result as an uninterrupted one. A second signal ends the run at once, wherever its main thread is
 (inside XLA too), and `WALKOPT_STALL_S` seconds without progress end it with exit 75: both are the
 watchdog's (`walkopt.watchdog`, which owns the signals), and print the command that goes on. XLA
-flags are set before jax is imported, and jax's persistent compilation cache lives in $WALKOPT_CACHE_DIR (default
-~/.cache/walkopt/jax).
+flags are set before jax is imported, and jax's persistent compilation cache lives in
+$WALKOPT_CACHE_DIR (default ~/.cache/walkopt/jax).
 
 Several processes can share one run (each evaluates its part of every population): set
 WALKOPT_COORDINATOR=host:port, WALKOPT_NUM_PROCESSES and WALKOPT_PROCESS_ID in each; process 0 writes

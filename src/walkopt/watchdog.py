@@ -1,4 +1,4 @@
-"""A run's watchdog: the one owner of SIGINT / SIGTERM, and the way out when the main thread is stuck.
+"""A run's watchdog: the one owner of SIGINT / SIGTERM, and the way out of a stuck main thread.
 
 The first signal asks the run to stop at its next generation, iteration or pick candidate
 (`signum`, read by the run's `stop()`), where the run saves its checkpoint. The main thread of a

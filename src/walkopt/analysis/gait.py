@@ -306,13 +306,11 @@ def hip_mechanics(curve: np.ndarray) -> dict[str, float]:
     }
 
 
-def hip_mechanics_against_winter(
-    trace: Trace, leg: int = 0, skip: int = 2, n: int = 10
-) -> dict[str, dict[str, float]]:
-    """`hip_mechanics` of the model's mean hip angle and of Winter's."""
-    model = joint_curves(trace, leg, skip, n)["angle_deg"][0][:, JOINTS.index("hip")]
+def hip_mechanics_against_winter(angle_deg: np.ndarray) -> dict[str, dict[str, float]]:
+    """`hip_mechanics` of the model's mean joint angles (deg, (101, 3): `joint_curves`'s
+    "angle_deg" mean) at the hip and of Winter's."""
     return {
-        "model": hip_mechanics(model),
+        "model": hip_mechanics(angle_deg[:, JOINTS.index("hip")]),
         "winter": hip_mechanics(np.asarray(winter_angles()["hip"][0], float)),
     }
 
@@ -369,7 +367,7 @@ def summarize(
         "units": units,
     }
     out["knee"] = knee_mechanics(trace, leg, skip, n)
-    out["hip"] = hip_mechanics_against_winter(trace, leg, skip, n)
+    out["hip"] = hip_mechanics_against_winter(curves["angle_deg"][0])
     if "ce_power" in trace:
         out["muscle_cost_of_transport"] = muscle_cost_of_transport(trace, skip, n)
     return files.jsonable(out)

@@ -19,8 +19,9 @@ often coincide: ankle 3 -> 1 -> 2, Fig. 3 caption):
   hip   1 -> 2  at MAXEXT   (paper II.B.3; or HS, the Discussion's variant, by config), and at HS in
                              any case, so a leg never lands under thigh control
   hip   2 -> 1  at TO
-Hip state 1 runs the thigh PD (eq. 5), state 2 the HAT PD (eq. 4); under `control.hip: reflex`, state
-1 runs the swing reflexes and state 2 the HAT PD gated by leg load (`reflex_hip_stimulation`).
+Hip state 1 runs the thigh PD (eq. 5), state 2 the HAT PD (eq. 4); under `control.hip: reflex`,
+state 1 runs the swing reflexes and state 2 the HAT PD gated by leg load
+(`reflex_hip_stimulation`).
 
 Gait events (bool per leg), thresholds. The knee events are the ones the knee FSM waits for, so
 they are read in its state (a knee velocity sign change elsewhere is not "max stance flexion"):
@@ -303,8 +304,8 @@ def reflex_hip_stimulation(
     (`load`, [2]): S_HEX = S0 + g u, S_HFL = S0 - g u. Hip state 1 (swing):
     S_HFL = S0 + k_lean (theta_TO - theta_h_ref) + g_hfl (l_HFL / l_opt - l_off_hfl)^+ and
     S_HEX = S0 + g_hex F_HEX / F_max, with `muscles` [2, 2] the delayed HFL fibre length in l_opt
-    and HEX fibre force in F_max, and theta_TO = `lean_to`. `weight`: the `Switching.weight` carrier of hip
-    state 2 (`model.timing`), if any.
+    and HEX fibre force in F_max, and theta_TO = `lean_to`. `weight`: the `Switching.weight`
+    carrier of hip state 2 (`model.timing`), if any.
     """
     u = hat_pd(hat, p) * jnp.minimum(load, 1.0)
     stretch = jnp.maximum(muscles[:, 0] - p.l_off_hfl, 0.0)
