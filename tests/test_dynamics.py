@@ -77,27 +77,67 @@ def test_smooth_gives_mass_matrix_bias_and_com_of_mujoco_c() -> None:
     np.testing.assert_allclose(np.asarray(d.subtree_com[1]), data.subtree_com[1], atol=1e-6)
 
 
-@pytest.mark.parametrize("calls", [1, 2.02, 3])
-def test_solve_is_jnp_linalg_solve_bit_for_bit(calls: float) -> None:
-    """Values and gradient (through both operands) equal `jnp.linalg.solve`'s under `vmap`, for a
-    batch within one LU call, one that the chunking cannot divide evenly and one of three calls."""
-    size = int(calls * dynamics.LU_CHUNK * jax.device_count())
-    ka, kb = jax.random.split(jax.random.PRNGKey(0))
-    a = jax.random.normal(ka, (size, 9, 9)) + 4.0 * jnp.eye(9)
-    b = jax.random.normal(kb, (size, 9))
+def test_mass_matrix_and_ground_damping_keep_the_branch_pattern() -> None:
+    """Off the tree's branch pattern (the two legs' dofs) MuJoCo C's mass matrix is exactly zero at
+    random poses, and so is the model's ground damping J^T c J: the pattern the solve relies on."""
+    from walkopt.model import sim
+
+    model = body.mj_model()
+    pattern = dynamics.branch_pattern(tuple(model.dof_parentid))
+    assert (~pattern).sum() == 18  # the 3 x 3 blocks that couple one leg's joints to the other's
+    data, full = mujoco.MjData(model), np.zeros((9, 9))
+    rng = np.random.default_rng(0)
+    s = sim.build()
+    for _ in range(5):
+        data.qpos[:] = QPOS0 + rng.normal(0.0, 0.5, 9)
+        mujoco.mj_forward(model, data)
+        mujoco.mj_fullM(model, data, full)
+        assert np.all(full[~pattern] == 0.0)
+        jac = np.asarray(
+            jax.jacfwd(lambda q: sim.kinematics.site_positions(s.geo, q))(
+                jnp.asarray(data.qpos, jnp.float32)
+            )
+        )
+        c = rng.uniform(0.0, 1e4, (4, 2))
+        assert np.all(np.einsum("pci,pc,pcj->ij", jac, c, jac)[~pattern] == 0.0)
+
+
+def _branch_systems(size: int) -> tuple[jax.Array, jax.Array]:
+    """`size` symmetric positive definite systems M + dt J^T c J of the walker at random poses."""
+    model, rng = body.mj_model(), np.random.default_rng(1)
+    pattern = dynamics.branch_pattern(tuple(model.dof_parentid))
+    data, full = mujoco.MjData(model), np.zeros((9, 9))
+    a = np.empty((size, 9, 9))
+    for k in range(size):
+        data.qpos[:] = QPOS0 + rng.normal(0.0, 0.5, 9)
+        mujoco.mj_forward(model, data)
+        mujoco.mj_fullM(model, data, full)
+        jac = rng.normal(size=(2, 9)) * pattern[3 + 3 * (k % 2)]  # a point on one leg
+        a[k] = full + 5e-4 * jac.T @ np.diag(rng.uniform(0.0, 1e5, 2)) @ jac
+    return jnp.asarray(a, jnp.float32), jnp.asarray(rng.normal(size=(size, 9)), jnp.float32)
+
+
+def test_solve_matches_a_dense_solve_in_value_and_gradient() -> None:
+    """The unrolled Cholesky against float64 numpy (value) and `jnp.linalg.solve` (gradient
+    through both operands) on the walker's own systems, under `vmap`."""
+    a, b = _branch_systems(64)
+    parent = tuple(body.mj_model().dof_parentid)
     w = jnp.linspace(-1.0, 1.0, 9)
 
     def loss(fn, a, b):
         return jnp.sum(jax.vmap(fn)(a, b) * w)
 
-    new = jax.jit(jax.vmap(dynamics.solve))(a, b)
-    ref = jax.jit(jax.vmap(jnp.linalg.solve))(a, b)
-    np.testing.assert_array_equal(np.asarray(new), np.asarray(ref))
-    np.testing.assert_allclose(np.asarray(jnp.einsum("bij,bj->bi", a, new)), b, atol=1e-4)
-    g_new = jax.jit(jax.grad(lambda a, b: loss(dynamics.solve, a, b), (0, 1)))(a, b)
-    g_ref = jax.jit(jax.grad(lambda a, b: loss(jnp.linalg.solve, a, b), (0, 1)))(a, b)
-    for x, y in zip(g_new, g_ref, strict=True):
-        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    x = np.asarray(jax.jit(jax.vmap(lambda a, b: dynamics.solve(a, b, parent)))(a, b))
+    ref = np.linalg.solve(np.asarray(a, np.float64), np.asarray(b, np.float64)[..., None])[..., 0]
+    np.testing.assert_allclose(x, ref, rtol=1e-4, atol=1e-4 * np.abs(ref).max())
+    ours = jax.jit(
+        jax.grad(lambda a, b: loss(lambda a, b: dynamics.solve(a, b, parent), a, b), (0, 1))
+    )(a, b)
+    dense = jax.jit(jax.grad(lambda a, b: loss(jnp.linalg.solve, a, b), (0, 1)))(a, b)
+    for g, h in zip(ours, dense, strict=True):
+        np.testing.assert_allclose(
+            np.asarray(g), np.asarray(h), rtol=2e-3, atol=2e-3 * np.abs(np.asarray(h)).max()
+        )
 
 
 LARGE_BATCH = """
@@ -113,8 +153,8 @@ print(jax.device_count(), bool(jnp.isfinite(out.data.qpos).all()))
 
 
 def test_a_batch_of_512_walkers_per_host_device_steps() -> None:
-    """1024 walkers on 2 host devices in one call: with LAPACK's LU of 512 systems per device in
-    one call this never finished (its thread-pool fan-out waits on threads busy with the step)."""
+    """1024 walkers on 2 host devices in one call (with a LAPACK LU of 512 systems per device in one
+    call this never finished: its thread-pool fan-out waited on threads busy with the step)."""
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
     done = subprocess.run(
         [sys.executable, "-c", LARGE_BATCH],
