@@ -35,15 +35,12 @@ def test_force_velocity_landmarks():
     assert float(m.f_v(1e6 * v_unit, L_OPT, V_MAX)) == pytest.approx(1.5 + 0.5 / 37.8, rel=1e-5)
 
 
-def test_ce_velocity_inverts_force_velocity():
-    v_top = float(m.ce_velocity(m.FV_MAX, L_OPT, V_MAX))
-    # clip bound: v_max (N - 1 + 0.01) / ((N - 1) - 7.56 K 0.01) = 0.51 / 0.122 v_max
-    assert v_top == pytest.approx(0.51 / 0.122 * L_OPT * V_MAX, rel=1e-4)
-    v = jnp.linspace(-L_OPT * V_MAX, v_top, 401)
-    back = m.ce_velocity(m.f_v(v, L_OPT, V_MAX), L_OPT, V_MAX)
-    np.testing.assert_allclose(back, v, rtol=1e-4, atol=1e-5 * L_OPT * V_MAX)
-    assert float(m.ce_velocity(5.0, L_OPT, V_MAX)) == pytest.approx(v_top)
-    assert float(m.ce_velocity(-1.0, L_OPT, V_MAX)) == pytest.approx(-L_OPT * V_MAX)
+def test_fastest_lengthening_of_a_fibre_step_is_just_above_the_eccentric_plateau():
+    """f_v at V_ECC_MAX v_max: N + (N - 1)(4.2 - 1) / (7.56 K 4.2 + 1) = 1.5 + 1.6 / 159.76, 0.01
+    above N and below f_v's limit N + (N - 1) / (7.56 K) = N + 0.0132 (reached at infinite speed)."""
+    top = float(m.f_v(m.V_ECC_MAX * V_MAX * L_OPT, L_OPT, V_MAX))
+    assert top == pytest.approx(1.5 + 1.6 / 159.76, rel=1e-6)
+    assert 0.0099 < top - m.N < 0.0132
 
 
 def test_parallel_and_buffer_elasticity():
@@ -77,37 +74,6 @@ def test_activation_time_constant():
         float(m.activation_step(0.5, 1.0, tau))
     )
     assert float(m.activation_step(0.01, -1.0, 1.0)) == pytest.approx(0.01)
-
-
-@pytest.mark.parametrize("l_ce", [0.04, 0.07, 0.1, 0.13, 0.16])
-def test_fibre_velocity_isometric(l_ce):
-    a = 0.4
-    f_iso = a * F_MAX * m.f_l(l_ce, L_OPT)
-    f_fibre = f_iso + m.f_pe(l_ce, L_OPT, F_MAX) - m.f_be(l_ce, L_OPT, F_MAX)
-    v_ce, f_ce = m.fibre_velocity(l_ce, f_fibre, a, F_MAX, L_OPT, V_MAX)
-    assert float(v_ce) == pytest.approx(0.0, abs=1e-5 * L_OPT * V_MAX)
-    assert float(f_ce) == pytest.approx(float(f_iso), rel=1e-5)
-
-
-def test_fibre_velocity_shortens_below_and_lengthens_above_isometric():
-    a, l_ce = 1.0, L_OPT
-    v_half, _ = m.fibre_velocity(l_ce, F_MAX / 7, a, F_MAX, L_OPT, V_MAX)
-    assert float(v_half) == pytest.approx(-0.5 * L_OPT * V_MAX, rel=1e-4)
-    v_ecc, _ = m.fibre_velocity(l_ce, 1.2 * F_MAX, a, F_MAX, L_OPT, V_MAX)
-    assert 0.0 < float(v_ecc) < L_OPT * V_MAX
-
-
-def test_fibre_velocity_finite_for_extreme_inputs():
-    l_ce = jnp.array([1e-4, 0.05, 10.0, 0.1])
-    a = jnp.array([0.0, 0.0, 1.0, 0.0])
-    f_fibre = jnp.array([0.0, 0.0, 1e6, -1e4])
-    fv = jax.jit(m.fibre_velocity)
-    v_ce, f_ce = fv(l_ce, f_fibre, a, F_MAX, L_OPT, V_MAX)
-    assert np.all(np.isfinite(v_ce)) and np.all(np.isfinite(f_ce))
-    v_top = float(m.ce_velocity(m.FV_MAX, L_OPT, V_MAX))  # eccentric cap
-    assert np.all((v_ce >= -L_OPT * V_MAX * (1 + 1e-6)) & (v_ce <= v_top * (1 + 1e-6)))
-    grad = jax.grad(lambda x: m.fibre_velocity(x, 300.0, 0.5, F_MAX, L_OPT, V_MAX)[0])(L_OPT)
-    assert np.isfinite(float(grad))
 
 
 def test_ce_power_counts_only_shortening_under_tension():

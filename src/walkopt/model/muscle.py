@@ -33,13 +33,11 @@ W = 0.56  # CE force-length width, in l_opt
 C = 0.05  # f_l at l_CE = l_opt (1 +- w)
 N = 1.5  # eccentric force enhancement, in F_max
 K = 5.0  # force-velocity curvature
-FV_MAX = N + 0.01  # upper clip of f_v when inverting it (see ce_velocity)
-V_ECC_MAX = 4.2  # fastest CE lengthening, in v_max: ce_velocity(FV_MAX) (see ce_velocity)
+V_ECC_MAX = 4.2  # fastest CE lengthening of a fibre step, in v_max: there f_v = N + 0.01
 S_MIN = 0.01  # lower clip of the neural input S (eq. 2)
 RHO = 0.5  # Geyer & Herr 2010 rho (pennation / length factor), see Geometry below
-AFL_FLOOR = 1e-6  # floor of A f_l when dividing by it (see fibre_velocity)
 SOLVED = 1e-2  # |residual| / F_max below which a fibre step counts as solved (its gradient)
-FIBRE_ITERATIONS = 5  # Newton iterations of the backward-Euler fibre step (docs/model.md)
+FIBRE_ITERATIONS = 3  # Newton iterations of the backward-Euler fibre step (docs/model.md)
 
 
 @struct.dataclass
@@ -129,25 +127,6 @@ def f_v(v_ce: ArrayLike, l_opt: ArrayLike, v_max: ArrayLike) -> Array:
     return jnp.where(v < 0.0, con, ecc)
 
 
-def ce_velocity(f_v_target: ArrayLike, l_opt: ArrayLike, v_max: ArrayLike) -> Array:
-    """Inverse of ``f_v``: the CE velocity (m/s, + lengthening) that yields ``f_v_target``.
-
-    Concentric (f < 1): v = v_max (f - 1) / (1 + K f); eccentric (f >= 1):
-    v = v_max (N - 1 + d) / ((N - 1) - 7.56 K d) with d = f - N. The target is clipped to
-    [0, FV_MAX], FV_MAX = N + 0.01: the eccentric branch reaches v_max at f = N and an infinite
-    velocity at N + (N - 1) / (7.56 K) = N + 0.0132, so without the clip a force above the
-    eccentric plateau has no (or an unbounded) velocity; with it the CE lengthens at most at
-    0.51 / 0.122 v_max = 4.2 v_max (a yielding fibre keeps the force balance nearly exact) and
-    shortens at most at v_max.
-    """
-    f = jnp.clip(f_v_target, 0.0, FV_MAX)
-    f_con = jnp.minimum(f, 1.0)
-    d = jnp.maximum(f, 1.0) - N
-    con = v_max * (f_con - 1.0) / (1.0 + K * f_con)
-    ecc = v_max * (N - 1.0 + d) / ((N - 1.0) - 7.56 * K * d)
-    return l_opt * jnp.where(f < 1.0, con, ecc)
-
-
 def f_pe(l_ce: ArrayLike, l_opt: ArrayLike, f_max: ArrayLike) -> Array:
     """Parallel elasticity F_max ((l_CE - l_opt) / (l_opt w))^2 for l_CE > l_opt, else 0 (N)."""
     return f_max * (jnp.maximum(l_ce - l_opt, 0.0) / (l_opt * W)) ** 2
@@ -164,27 +143,6 @@ def f_be(l_ce: ArrayLike, l_opt: ArrayLike, f_max: ArrayLike) -> Array:
 def f_se(stretch: ArrayLike, k: ArrayLike) -> Array:
     """Linear tension-only series spring k max(stretch, 0) (N); paper II.A.2: linear SE springs."""
     return k * jnp.maximum(stretch, 0.0)
-
-
-def fibre_velocity(
-    l_ce: ArrayLike,
-    f_fibre: ArrayLike,
-    a: ArrayLike,
-    f_max: ArrayLike,
-    l_opt: ArrayLike,
-    v_max: ArrayLike,
-) -> tuple[Array, Array]:
-    """CE velocity (m/s) and CE force (N) from the force balance f_fibre = F_CE + F_PE - F_BE.
-
-    F_CE = f_fibre - F_PE + F_BE, then v_CE = ce_velocity(F_CE / (A F_max f_l)). ``A f_l`` is kept
-    >= AFL_FLOOR = 1e-6 so the quotient is finite for any input (A >= S_MIN = 0.01 in operation,
-    so the floor acts only when f_l < 1e-4, i.e. |l_CE / l_opt - 1| > 0.81); a saturated quotient
-    is then clipped by ``ce_velocity``. The returned F_CE is the balance value, the force the CE
-        transmits.
-    """
-    f_ce = f_fibre - f_pe(l_ce, l_opt, f_max) + f_be(l_ce, l_opt, f_max)
-    denom = f_max * jnp.maximum(a * f_l(l_ce, l_opt), AFL_FLOOR)
-    return ce_velocity(f_ce / denom, l_opt, v_max), f_ce
 
 
 def activation_step(a: ArrayLike, s: ArrayLike, dt: ArrayLike, tau: float = TAU_ACT) -> Array:
@@ -338,6 +296,7 @@ class FibreStart(NamedTuple):
     q: Array  # [2, 3] joint angles (rad)
     cl: clutch.ClutchState  # the clutches (the AKP pulls on the Achilles node)
     act: Array  # [2, 3] activations over the step
+    v_ce: Array  # [2, 3] m/s, the fibre velocities of the last step (the Newton start)
 
 
 class FibreStep(NamedTuple):
@@ -359,46 +318,40 @@ def fibre_step(
     transmit. g falls with l and changes sign on [l0 - dt v_max l_opt, l0 + dt V_ECC_MAX v_max
     l_opt] unless the CE cannot balance the load at any admissible speed (then the step ends at
     the bound). A fixed number of safeguarded Newton steps (each muscle's g depends on its own
-    length only, so one jvp gives the diagonal) solves it, from the linearly implicit Euler step, on the piece of g between its kinks
-    (where the tendon or the AKP clutch goes slack) that holds the root; where Newton would leave
-    the bracket, the secant of the bracket is taken. The force residual, not the
-    velocity one, is solved: with a stiff tendon F_bal is nearly linear in l and Newton lands in
-    one step, where the inverse f_v would turn a few newtons into the CE's whole speed range.
+    length only, so one jvp gives the diagonal), warm-started at the last step's velocity
+    (l0 + dt v_ce), solves it on the piece of g between its kinks (where the tendon or the AKP
+    clutch goes slack) that holds the root; where Newton would leave the bracket, the secant of
+    the bracket is taken. The force residual is solved, not the velocity one: with a stiff tendon
+    F_bal is nearly linear in l.
 
     The iterations are not differentiated: at the root the gradient is the implicit function
-    theorem's, so `jax.grad` does not run back through them. The CE force and velocity
-    returned are the end-of-step values that also set the tendon force
-    and the joint torques, so the CE power and the power delivered to the joints come from the same
-    force: the energy books close whatever the number of iterations; `hill_residual` says how well
-    eq. 1 itself is solved.
+    theorem's. The CE force and velocity returned are the end-of-step values that also set the
+    tendon force and the joint torques, so the CE power and the power delivered to the joints come
+    from one force: the books close whatever the number of iterations; `hill_residual` says how
+    well eq. 1 itself is solved.
     """
     x = x._replace(l_ce=jnp.asarray(x.l_ce))
     l0 = x.l_ce
-    balance, velocity = _fibre_residuals(c, x, dt)
+    balance = _fibre_residual(c, x, dt)
     bracket = _fibre_bracket(c, x, balance, dt)
-    l = _fibre_newton((balance, velocity), l0, bracket, dt, iterations)
+    l = _fibre_newton(balance, jnp.clip(l0 + dt * x.v_ce, *bracket[:2]), bracket, iterations)
     l = _fibre_implicit(balance, l, l0, c)
     r, f_bal = balance(l)
     return FibreStep(l, (l - l0) / dt, f_bal, r)
 
 
-def _fibre_residuals(
+def _fibre_residual(
     c: MTUConstants, x: FibreStart, dt: float
-) -> tuple[Callable[[Array], tuple[Array, Array]], Callable[[Array], Array]]:
-    """The backward-Euler force residual g(l) (with F_bal) and the explicit CE velocity at l."""
-    l0, q, cl, act = x
+) -> Callable[[Array], tuple[Array, Array]]:
+    """The backward-Euler force residual g(l), with F_bal."""
 
     def balance(l_ce: Array) -> tuple[Array, Array]:
-        _, f_fib = tendon_forces(c, l_ce, q, cl)[:2]
+        _, f_fib = tendon_forces(c, l_ce, x.q, x.cl)[:2]
         f_bal = f_fib - f_pe(l_ce, c.l_opt, c.f_max) + f_be(l_ce, c.l_opt, c.f_max)
-        f_hill = act * c.f_max * f_l(l_ce, c.l_opt) * f_v((l_ce - l0) / dt, c.l_opt, c.v_max)
-        return f_bal - f_hill, f_bal
+        f_v_end = f_v((l_ce - x.l_ce) / dt, c.l_opt, c.v_max)
+        return f_bal - x.act * c.f_max * f_l(l_ce, c.l_opt) * f_v_end, f_bal
 
-    def velocity(l_ce: Array) -> Array:
-        _, f_fib = tendon_forces(c, l_ce, q, cl)[:2]
-        return fibre_velocity(l_ce, f_fib, act, c.f_max, c.l_opt, c.v_max)[0]
-
-    return balance, velocity
+    return balance
 
 
 def _fibre_bracket(
@@ -423,16 +376,12 @@ def _fibre_bracket(
 
 
 def _fibre_newton(
-    residuals: tuple[Callable[[Array], tuple[Array, Array]], Callable[[Array], Array]],
-    l0: Array,
+    balance: Callable[[Array], tuple[Array, Array]],
+    l: Array,
     bracket: tuple[Array, Array, Array, Array],
-    dt: float,
     iterations: int,
 ) -> Array:
-    """Safeguarded Newton on g from the linearly implicit Euler step, secant where it leaves."""
-    balance, velocity = residuals
-    v0, dv0 = jax.jvp(velocity, (l0,), (jnp.ones_like(l0),))
-    l = jnp.clip(l0 + dt * v0 / (1.0 - dt * jnp.minimum(dv0, 0.0)), *bracket[:2])
+    """Safeguarded Newton on g from l inside the bracket, the bracket's secant where it leaves."""
     for _ in range(iterations):
         (r, _), (dr, _) = jax.jvp(balance, (l,), (jnp.ones_like(l),))
         bracket = _narrow(bracket, l, r)

@@ -198,7 +198,7 @@ def actuate(sim: Simulator, x: Step) -> Step:
     act = muscle.activation_step(s.act, stim, dt)
 
     with jax.named_scope("fibre"):
-        x0 = muscle.FibreStart(s.l_ce, k.q, s.clutch, act)
+        x0 = muscle.FibreStart(s.l_ce, k.q, s.clutch, act, s.v_ce)
         fib = muscle.fibre_step(c, x0, dt, sim.cfg.fibre_iterations)
     l_ce, v_eff = fib.l_ce, fib.v_ce
     f_se, f_fibre, f_cl = muscle.tendon_forces(c, l_ce, k.q, s.clutch)
@@ -277,7 +277,9 @@ def integrate(sim: Simulator, x: Step) -> Step:
         ),
     )
     flows = _flows(x, 0.5 * dt * (d0.qvel + d.qvel), dt * qacc)
-    return x.replace(s=s.replace(data=d, l_ce=a.l_ce, clutch=cl), flows=flows, energy=energy)
+    return x.replace(
+        s=s.replace(data=d, l_ce=a.l_ce, v_ce=a.v_ce, clutch=cl), flows=flows, energy=energy
+    )
 
 
 def _flows(x: Step, dq: jnp.ndarray, dqvel: jnp.ndarray) -> ledger.Flows:

@@ -124,6 +124,7 @@ def init(sim: Simulator, p: Params, speed_factor: jnp.ndarray | float = 1.0) -> 
         else None,
         clutch=cl,
         l_ce=l_ce,
+        v_ce=jnp.zeros_like(l_ce),  # the start is isometric (`equilibrium_l_ce`)
         act=act,
         delay_ap=control.delay_init(f_fibre[:, 0], sim.cc.delay_ap, sim.cfg.dt),
         delay_hip=control.delay_init(hip_signals(d.qpos, d.qvel), sim.cc.delay_hip, sim.cfg.dt),

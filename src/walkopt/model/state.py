@@ -84,6 +84,7 @@ class State:
     timing: timing.TimingState | None  # event timing memory (None without `event_timing`)
     clutch: clutch.ClutchState  # [2, 6]
     l_ce: jnp.ndarray  # [2, 3] fibre lengths of SOL, HFL, HEX (m)
+    v_ce: jnp.ndarray  # [2, 3] their velocities over the last step (m/s): the next step's start
     act: jnp.ndarray  # [2, 3] activations
     delay_ap: control.Delay  # soleus fibre force, [n, 2]
     delay_hip: control.Delay  # HAT pitch, rate, thigh angles and rates, [n, 6]
