@@ -175,6 +175,27 @@ def test_fingerprint_ignores_output_only():
     assert base.fingerprint() != reseeded.fingerprint()
 
 
+FINGERPRINTS = {  # before the joint-stop settings existed (commit 409dde8)
+    "defaults": "514aedc79524317e",
+    "default_run": "4d10d82b26eda622",
+    "example_run": "280416e4598935e1",
+    "map_job_run": "08701173168a4a52",
+}
+
+
+def test_joint_stops_enter_the_fingerprint_only_off_their_defaults():
+    """Runs from before the joint-stop settings keep their fingerprints; another stop changes it."""
+    assert Config().fingerprint() == FINGERPRINTS["defaults"]
+    for run in ("default_run", "example_run", "map_job_run"):
+        cfg = load_config(ROOT / "examples" / run / "config.yaml")
+        assert cfg.fingerprint() == FINGERPRINTS[run], run
+    stops = {"knee_stop_deg": 5.0, "stop_stiffness_nm_per_deg": 40.0}
+    assert parse_config({"simulation": stops}).fingerprint() == FINGERPRINTS["defaults"]
+    for key, value in (("knee_stop_deg", 0.0), ("stop_stiffness_nm_per_deg", 400.0)):
+        other = parse_config({"simulation": {key: value}}).fingerprint()
+        assert other != FINGERPRINTS["defaults"], key
+
+
 BAD = [
     ("ga:\n  populaton: 16\n", "ga.populaton: unknown key"),
     ("colour: red\n", "colour: unknown key"),

@@ -1,11 +1,16 @@
 """Ground contact: hand values of eq. 8-9, a body dropped onto the ground, a block pushed across it."""
 
+import dataclasses
+import math
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from walkopt import config
 from walkopt.model import contact, kinematics, muscle, params, sim, start
+from walkopt.walking import settings
 
 GP = contact.ground_params(80.0)
 BW = 80.0 * contact.G
@@ -84,6 +89,51 @@ def test_stops_push_back_only_beyond_range_and_damp_only_while_pushing():
         jnp.array([0.0, knee, 0.0]), jnp.array([0.0, 1.5 * lim.w_max, 0.0]), lim
     )
     assert float(tau[1]) == 0.0 and float(damping[1]) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("knee_stop_deg", "nm_per_deg", "torque"),
+    [(0.0, 40.0, 0.0), (10.0, 40.0, 40.0 * 7.0), (10.0, 0.3, 0.3 * 7.0)],
+)
+def test_the_knee_stop_pushes_from_the_set_angle_with_the_set_stiffness(
+    knee_stop_deg, nm_per_deg, torque
+):
+    """The knee at rest at 3 deg of flexion: a stop at 0 deg does not push, one at 10 deg pushes
+    k * 7 deg (N*m/deg * deg, by hand)."""
+    lim = contact.joint_limits(knee_stop_deg, nm_per_deg)
+    q = jnp.array([0.0, np.radians(3.0), 0.0])
+    tau, _ = contact.limit_torques(q, jnp.zeros(3), lim)
+    assert float(tau[1]) == pytest.approx(torque, rel=1e-5, abs=1e-9)
+    assert float(tau[0]) == float(tau[2]) == 0.0
+
+
+def test_the_config_sets_the_simulators_joint_stops():
+    """config -> SimConfig -> sim.build; the defaults are `JointLimits()`'s, field for field."""
+    cfg = config.parse_config(
+        {"simulation": {"knee_stop_deg": 0.0, "stop_stiffness_nm_per_deg": 0.3}}
+    )
+    lim, default = sim.build(settings.sim_config(cfg)).lim, contact.JointLimits()
+    hip, _, ankle = default.lower
+    assert lim == dataclasses.replace(default, lower=(hip, 0.0, ankle), k=0.3 * 180.0 / math.pi)
+    assert sim.build(settings.sim_config(config.parse_config({}))).lim == default
+
+
+def _stance_knee_min_deg(knee_stop_deg: float) -> float:
+    """The smallest knee flexion (deg) of a loaded leg of the default set in its first 1.5 s."""
+    s = sim.build(sim.SimConfig(time_limit=1.5, knee_stop_deg=knee_stop_deg))
+    p = params.Params.from_vector(jnp.asarray(params.defaults(), jnp.float32))
+    _, out = jax.jit(lambda q: sim.record(s, q))(p)
+    knee = np.degrees(np.asarray(out.qpos)[:, 3:].reshape(-1, 2, 3)[:, :, 1])
+    return float(knee[np.isfinite(np.asarray(out.cop_x))].min())
+
+
+def test_a_stance_knee_stops_where_the_knee_stop_is():
+    """With the stop at 0 deg a stance knee extends further than with it at 10 deg; either way it
+    reaches its stop and stops within 7 deg beyond it (measured: 2.5 deg at 0, 6.0 at 10)."""
+    at_0, at_10 = _stance_knee_min_deg(0.0), _stance_knee_min_deg(10.0)
+    assert at_0 < at_10 - 5.0, (at_0, at_10)
+    for stop, lowest in ((0.0, at_0), (10.0, at_10)):
+        assert stop - 7.0 < lowest < stop, (stop, lowest)
 
 
 def test_kinetic_friction_never_reverses_a_point_within_a_step():

@@ -32,7 +32,9 @@ from walkopt import files, yaml12
 from walkopt.model.vocab import (
     DEFAULT_DT,
     DEFAULT_HEIGHT,
+    DEFAULT_KNEE_STOP_DEG,
     DEFAULT_MASS,
+    DEFAULT_STOP_STIFFNESS,
     HIP_CONTROLLERS,
     MAX_DT,
     MIN_DT,
@@ -82,6 +84,13 @@ class Simulation(_Section):
     )
     """Each candidate is rolled out from the start state with its velocities scaled by each factor;
     its cost is the worst of them (robustness to the start; [1.0] is the paper's single run)."""
+    knee_stop_deg: float = Field(DEFAULT_KNEE_STOP_DEG, ge=0.0, le=10.0)
+    """The knee's hyperextension stop, deg of flexion: Geyer & Herr 2010's 5 by default; the bounds
+    span the literature's, from 0 (full extension, OpenSim's gait models) to 10 (the lower end of
+    the human's midstance flexion peak), their ends a hand choice."""
+    stop_stiffness_nm_per_deg: float = Field(DEFAULT_STOP_STIFFNESS, ge=0.3, le=400.0)
+    """Every joint stop's stiffness, N*m/deg: 40 by default (docs/model.md, joint limits), from
+    Geyer & Herr 2010's 0.3 to 400."""
 
     @field_validator("start_speed_factors")
     @classmethod
@@ -273,6 +282,7 @@ class Devices(_Section):
 
 
 STAGE_SECTIONS = ("simulation", "cost", "ga", "discovery")  # what a stage may change
+_LATER_SIMULATION_KEYS = ("knee_stop_deg", "stop_stiffness_nm_per_deg")  # hashed off default
 RESERVED_STAGE_NAMES = ("refine", "done")  # the refinement's and the checkpoint's own names
 RESTART_SUFFIX = re.compile(r"_r[0-9]+$")  # the stages of restart N are named <stage>_rN
 _STAGE = "stage"  # validation context of one stage's merged settings
@@ -433,10 +443,15 @@ class Config(_Section):
 
     def fingerprint(self) -> str:
         """Hash of everything that determines the results: all but `output`, and the content of
-        the parameter file the search starts from (None when it cannot be read)."""
+        the parameter file the search starts from (None when it cannot be read). Settings added
+        after runs were fingerprinted (`control`, the joint stops) are hashed only off their
+        defaults, so those runs keep their fingerprints."""
         doc = self.model_dump(exclude={"output"})
         if self.control == Control():  # the fingerprints of runs from before `control` existed
             del doc["control"]
+        for key in _LATER_SIMULATION_KEYS:  # likewise: those of runs from before these keys
+            if doc["simulation"][key] == Simulation.model_fields[key].default:
+                del doc["simulation"][key]
         start = self.start()
         if start.endswith(".json"):
             try:

@@ -18,6 +18,7 @@ import math
 import jax.numpy as jnp
 from flax import struct
 
+from walkopt.model.vocab import DEFAULT_KNEE_STOP_DEG, DEFAULT_STOP_STIFFNESS
 from walkopt.model.vocab import GRAVITY as G
 
 
@@ -109,6 +110,16 @@ def contact_damping(
     return c_x, c_y
 
 
+def _lower(knee_stop_deg: float) -> tuple[float, float, float]:
+    """Lower ends [hip, knee, ankle] (rad): hip -50 deg, knee `knee_stop_deg`, ankle -40 deg."""
+    return tuple(math.radians(a) for a in (-50.0, knee_stop_deg, -40.0))
+
+
+def _per_rad(nm_per_deg: float) -> float:
+    """A stiffness in N*m/deg as N*m/rad."""
+    return nm_per_deg * 180.0 / math.pi
+
+
 @dataclasses.dataclass(frozen=True)
 class JointLimits:
     """Joint stops as one-sided spring-dampers (the Geyer & Herr 2010 form), stiff enough to be
@@ -116,19 +127,26 @@ class JointLimits:
 
     tau = k d (1 - d_dot / w_max), clipped so the stop never pulls, with d >= 0 the excursion into
     the stop. Ranges per joint [hip, knee, ankle] in rad, flexion/dorsiflexion positive: hip
-    -50..120 deg, knee 5..150 deg (the hyperextension stop at 5 deg of flexion, Geyer & Herr 2010),
-    ankle -40..25 deg. Stiffness: Geyer & Herr's 0.3 N*m/deg lets body weight sink a stance knee
-    10-20 deg into its stop, where the stop's damping (w_max = 1 deg/s) then carries the leg like
-    a viscous brake. Here k = 40 N*m/deg (2292 N*m/rad): a hyperextending moment of body weight at
-    10 cm in front of the knee (80 N*m) holds it 2 deg beyond the stop. w_max = 1 rad/s: the
-    damping equals the spring at 1 rad/s into the stop, and is zero wherever the stop does not push
-    (so it never brakes a joint leaving its stop). Hand choices, stated in docs/model.md.
+    -50..120 deg, knee 5..150 deg (the hyperextension stop at 5 deg of flexion, Geyer & Herr 2010;
+    `simulation.knee_stop_deg` moves it), ankle -40..25 deg. Stiffness: Geyer & Herr's
+    0.3 N*m/deg lets body weight sink a stance knee 10-20 deg into its stop, where the stop's
+    damping (w_max = 1 deg/s) then carries the leg like a viscous brake. Here k = 40 N*m/deg
+    (2292 N*m/rad; `simulation.stop_stiffness_nm_per_deg` sets it): a hyperextending moment of
+    body weight at 10 cm in front of the knee (80 N*m) holds it 2 deg beyond the stop.
+    w_max = 1 rad/s: the damping equals the spring at 1 rad/s into the stop, and is zero wherever
+    the stop does not push (so it never brakes a joint leaving its stop). Hand choices, stated in
+    docs/model.md.
     """
 
-    lower: tuple[float, float, float] = tuple(math.radians(a) for a in (-50.0, 5.0, -40.0))
+    lower: tuple[float, float, float] = _lower(DEFAULT_KNEE_STOP_DEG)
     upper: tuple[float, float, float] = tuple(math.radians(a) for a in (120.0, 150.0, 25.0))
-    k: float = 40.0 * 180.0 / math.pi  # N*m/rad (40 N*m/deg)
+    k: float = _per_rad(DEFAULT_STOP_STIFFNESS)  # N*m/rad
     w_max: float = 1.0  # rad/s
+
+
+def joint_limits(knee_stop_deg: float, stiffness_nm_per_deg: float) -> JointLimits:
+    """The stops with the knee's hyperextension stop at `knee_stop_deg` and stiffness in N*m/deg."""
+    return JointLimits(lower=_lower(knee_stop_deg), k=_per_rad(stiffness_nm_per_deg))
 
 
 def limit_torques(

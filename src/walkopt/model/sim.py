@@ -48,7 +48,7 @@ FALL_PITCH = 1.0  # rad, fall: |HAT pitch| beyond ~57 deg
 
 
 def build(cfg: SimConfig | None = None) -> Simulator:
-    """Build the body for the subject and time step of `cfg` (default: `SimConfig()`)."""
+    """Build the body for the subject, time step and joint stops of `cfg` (default: `SimConfig()`)."""
     cfg = SimConfig() if cfg is None else cfg
     mj = body.mj_model(height=cfg.height, mass=cfg.mass, timestep=cfg.dt)
     geo = kinematics.geometry(mj)
@@ -59,7 +59,7 @@ def build(cfg: SimConfig | None = None) -> Simulator:
         mx=mjx.put_model(mj),
         geo=geo,
         gp=contact.ground_params(cfg.mass),
-        lim=contact.JointLimits(),
+        lim=contact.joint_limits(cfg.knee_stop_deg, cfg.stop_stiffness_nm_per_deg),
         cc=control.ControlConstants(),
         q0=q0,
         qd0=qd0,

@@ -5,7 +5,14 @@ from __future__ import annotations
 import dataclasses
 
 from walkopt.model.muscle import FIBRE_ITERATIONS
-from walkopt.model.vocab import DEFAULT_DT, DEFAULT_HEIGHT, DEFAULT_MASS, GRAVITY
+from walkopt.model.vocab import (
+    DEFAULT_DT,
+    DEFAULT_HEIGHT,
+    DEFAULT_KNEE_STOP_DEG,
+    DEFAULT_MASS,
+    DEFAULT_STOP_STIFFNESS,
+    GRAVITY,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -23,6 +30,8 @@ class SimConfig:
     hip_control: str = "paper"  # `params.HIP_CONTROLLERS`: the paper's PD laws or swing reflexes
     fibre_iterations: int = FIBRE_ITERATIONS  # Newton steps of the fibre's backward Euler
     event_timing: bool = False  # carry the events' timing into derivatives (`model.timing`)
+    knee_stop_deg: float = DEFAULT_KNEE_STOP_DEG  # the knee's hyperextension stop, deg of flexion
+    stop_stiffness_nm_per_deg: float = DEFAULT_STOP_STIFFNESS  # every joint stop's, N*m/deg
 
     @property
     def n_steps(self) -> int:

@@ -20,6 +20,8 @@ def sim_config(cfg: Config) -> SimConfig:
         time_limit=float(cfg.simulation.time_limit_s),
         hip_switch_on_hs=cfg.simulation.hip_switch_event == "heel_strike",
         hip_control=cfg.control.hip,
+        knee_stop_deg=float(cfg.simulation.knee_stop_deg),
+        stop_stiffness_nm_per_deg=float(cfg.simulation.stop_stiffness_nm_per_deg),
     )
 
 
