@@ -32,8 +32,12 @@ def _random_sets(n: int, seed: int = 0, hip: str = "paper") -> np.ndarray:
     return np.asarray(sp.to_physical(x), np.float32)
 
 
-def _books(p: np.ndarray, seconds: float, hip: str = "paper", on_hs: bool = False) -> ledger.Ledger:
-    s = sim.build(sim.SimConfig(time_limit=seconds, hip_control=hip, hip_switch_on_hs=on_hs))
+def _books(
+    p: np.ndarray, seconds: float, hip: str = "paper", on_hs: bool = False, **stops: float
+) -> ledger.Ledger:
+    """Final metrics of `p`'s rollouts over `seconds`; `stops`: the SimConfig's joint-stop settings."""
+    cfg = sim.SimConfig(time_limit=seconds, hip_control=hip, hip_switch_on_hs=on_hs, **stops)
+    s = sim.build(cfg)
     sp = params.space(hip)
     run = jax.jit(jax.vmap(lambda q: sim.rollout(s, sp.params(q)).metrics))
     return run(jnp.asarray(np.atleast_2d(p)))
@@ -60,6 +64,20 @@ def test_books_close_for_the_default_set():
 def test_books_close_for_64_random_parameter_sets():
     m = _books(_random_sets(64), 6.0)
     assert np.asarray(m.steps).max() >= 1  # they move, so the books have something to close
+
+
+@pytest.mark.parametrize(
+    "stops",
+    [{"knee_stop_deg": 0.0}, {"knee_stop_deg": 10.0}, {"stop_stiffness_nm_per_deg": 0.3}],
+    ids=["knee_stop_0deg", "knee_stop_10deg", "softest_stops"],
+)
+def test_books_close_with_other_joint_stops(stops):
+    """The knee stop at either end of its range, and every stop at its softest (GH2010's
+    0.3 N*m/deg): the default set and 7 random sets over 3 s."""
+    p = np.concatenate([params.defaults()[None], _random_sets(7, seed=2)])
+    m = _books(np.asarray(p, np.float32), 3.0, **stops)
+    assert_books_close(m)
+    assert float(np.asarray(m.work_limits).max()) > 1.0  # the stops have work to book
 
 
 def test_books_close_for_the_reflex_jobs_walker():
