@@ -287,6 +287,24 @@ def test_a_parameter_file_of_the_other_hip_controller_is_refused(tmp_path):
     assert code == 0, err
 
 
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("simulation:\n  knee_stop_deg: 12\n", "simulation.knee_stop_deg: must be <= 10.0, got 12"),
+        (
+            "simulation:\n  stop_stiffness_nm_per_deg: 0.1\n",
+            "simulation.stop_stiffness_nm_per_deg: must be >= 0.3, got 0.1",
+        ),
+    ],
+)
+def test_joint_stops_out_of_bounds_are_one_line_errors(tmp_path, text, message):
+    config = write(tmp_path, text)
+    code, out, err = command("search", str(config), cwd=tmp_path)
+    assert one_line_error(code, out, err, "search") == f"{config}: {message}"
+    code, out, err = command("evaluate", "--config", str(config), cwd=tmp_path)
+    assert message in one_line_error(code, out, err, "evaluate")
+
+
 def test_the_reflex_controller_has_no_default_set(tmp_path):
     config = write(tmp_path, REFLEX + "ga:\n  start: default\n")
     message = one_line_error(*command("search", str(config), cwd=tmp_path), "search")
