@@ -5,16 +5,17 @@ batch layout, or a 1 % slower start, decides whether it completes its gait cycle
 each parameter file from `--starts` start-speed factors evenly spaced in [1 - band, 1 + band]
 (the start state's velocities scaled, as `simulation.start_speed_factors`) and reports, per file,
 the fraction of starts that walk the configured gait cycles and the median and spread of the
-cost. All files share one batch, so they are compared in the same compiled program.
+cost. All files share one batch, so they are compared in the same compiled program. The joint
+stops are the config's (`simulation.knee_stop_deg`, `simulation.stop_stiffness_nm_per_deg`): the
+same walkers with other stops are a config that sets them.
 
     python benchmarks/robustness.py A.json B.json [--config CFG] [--starts 21] [--band 0.05]
-        [--json OUT] [--stop-stiffness K]
+        [--json OUT]
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -29,20 +30,13 @@ def main() -> int:
     ap.add_argument("--starts", type=int, default=21, help="start speeds per file (odd: has 1.0)")
     ap.add_argument("--band", type=float, default=0.05, help="start speeds span 1 +/- band")
     ap.add_argument("--json", type=Path, help="also write the results here")
-    ap.add_argument(
-        "--stop-stiffness", type=float, help="joint-stop stiffness (N*m/rad; default 2292)"
-    )
     args = ap.parse_args()
     cfg, sets = read_inputs(args, "robustness")
 
     # imports jax: after the input is known to be good
-    from walkopt.model import contact
     from walkopt.walking import batch
 
     runner = batch.batch_runner(cfg)
-    if args.stop_stiffness is not None:  # the same job with other soft joint stops
-        s = dataclasses.replace(runner.s, lim=contact.JointLimits(k=args.stop_stiffness))
-        runner = dataclasses.replace(runner, s=s)
     factors = np.linspace(1.0 - args.band, 1.0 + args.band, args.starts, dtype=np.float32)
     if args.starts == 1:  # the nominal start alone
         factors = np.ones(1, np.float32)
@@ -83,7 +77,8 @@ def main() -> int:
             json.dumps(
                 {
                     "factors": factors.tolist(),
-                    "stop_stiffness": args.stop_stiffness,
+                    "knee_stop_deg": cfg.simulation.knee_stop_deg,
+                    "stop_stiffness_nm_per_deg": cfg.simulation.stop_stiffness_nm_per_deg,
                     "results": results,
                 },
                 indent=2,

@@ -36,6 +36,7 @@ def test_same_walker_twice_scores_the_same_from_every_start(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     doc = json.loads(out.read_text())
     np.testing.assert_allclose(doc["factors"], [0.95, 0.975, 1.0, 1.025, 1.05], rtol=1e-6)
+    assert doc["knee_stop_deg"] == 5.0 and doc["stop_stiffness_nm_per_deg"] == 40.0  # the config's
     a, b = doc["results"]
     assert len(a["walked_by_start"]) == len(a["steps_by_start"]) == 5
     # 0.3 s is not 10 gait cycles: nobody walks, and the cost is the fall branch 10 / (D + N)
