@@ -64,6 +64,7 @@ def test_books_close_for_the_default_set():
 def test_books_close_for_64_random_parameter_sets():
     m = _books(_random_sets(64), 6.0)
     assert np.asarray(m.steps).max() >= 1  # they move, so the books have something to close
+    assert_books_close(m)
 
 
 @pytest.mark.parametrize(
