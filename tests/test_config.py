@@ -177,18 +177,19 @@ def test_fingerprint_ignores_output_only():
 
 FINGERPRINTS = {  # before the joint-stop settings existed (commit 409dde8)
     "defaults": "514aedc79524317e",
-    "default_run": "4d10d82b26eda622",
-    "example_run": "280416e4598935e1",
-    "map_job_run": "08701173168a4a52",
+    "configs/default.yaml": "8198d047dae7ae50",
+    "configs/polish.yaml": "5db632465f790175",
+    "configs/reflex.yaml": "31ee40bfc399d269",
+    "configs/smoke.yaml": "007e6d46fbc4286b",
+    "examples/map_job_run/config.yaml": "08701173168a4a52",
 }
 
 
 def test_joint_stops_enter_the_fingerprint_only_off_their_defaults():
     """Runs from before the joint-stop settings keep their fingerprints; another stop changes it."""
     assert Config().fingerprint() == FINGERPRINTS["defaults"]
-    for run in ("default_run", "example_run", "map_job_run"):
-        cfg = load_config(ROOT / "examples" / run / "config.yaml")
-        assert cfg.fingerprint() == FINGERPRINTS[run], run
+    for path in [k for k in FINGERPRINTS if k != "defaults"]:
+        assert load_config(ROOT / path).fingerprint() == FINGERPRINTS[path], path
     stops = {"knee_stop_deg": 5.0, "stop_stiffness_nm_per_deg": 40.0}
     assert parse_config({"simulation": stops}).fingerprint() == FINGERPRINTS["defaults"]
     for key, value in (("knee_stop_deg", 0.0), ("stop_stiffness_nm_per_deg", 400.0)):
