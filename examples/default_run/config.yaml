@@ -10,6 +10,8 @@ simulation:
   chunk_s: 0.5
   start_speed_factors:
   - 1.0
+control:
+  hip: paper
 cost:
   speed_range_m_s:
   - 1.1
@@ -42,7 +44,6 @@ stages:
     step_length_range_m: null
   ga: {}
   discovery:
-    seed: 1
     batch: 1024
     generations: 30
     init_std: 0.15
@@ -56,7 +57,6 @@ stages:
     step_length_range_m: null
   ga: {}
   discovery:
-    seed: 1
     batch: 256
     generations: 10
     starts: 256
@@ -130,7 +130,7 @@ discovery:
   line_std: 0.2
   walker_share: 0.0
   starts: 1
-  seed: 0
+  seed: 1
 refine:
   method: none
   iterations: 12
@@ -139,7 +139,7 @@ refine:
   max_grad_norm: 1.0
   smoothing_std: 0.01
   samples: 16
-  seed: 0
+  seed: 1
   window_s: 0.0
   event_timing: false
 pick:
@@ -148,7 +148,7 @@ pick:
   half_timestep_tolerance: 0.02
   restarts: 1
 output:
-  dir: /work/runs4/seed1
-  overwrite: false
+  dir: /work/runs/default_seed1
+  overwrite: true
 devices:
   count: 0

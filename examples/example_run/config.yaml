@@ -10,11 +10,16 @@ simulation:
   chunk_s: 0.5
   start_speed_factors:
   - 1.0
+control:
+  hip: paper
 cost:
   speed_range_m_s:
   - 1.1
   - 1.4
   speed_weight: 1.0
+  step_length_range_m: null
+  step_length_weight: 1.0
+  half_timestep: false
 ga:
   algorithm: SAMR_GA
   population: 128
@@ -22,15 +27,19 @@ ga:
   mutation_std: 0.01
   start: default
   init_std: 0.01
+  starts: 1
   elite_ratio: 0.25
   seed: 0
 stages:
 - name: speed
+  kind: ga
   simulation: {}
   cost: {}
   ga:
     generations: 24
+  discovery: {}
 - name: robust
+  kind: ga
   simulation:
     start_speed_factors:
     - 0.95
@@ -40,6 +49,28 @@ stages:
   ga:
     generations: 10
     init_std: 0.005
+  discovery: {}
+discovery:
+  descriptors:
+  - speed_m_s
+  - step_length_m
+  lower:
+  - 0.2
+  - 0.2
+  upper:
+  - 1.8
+  - 1.0
+  bins:
+  - 16
+  - 16
+  batch: 1024
+  generations: 10
+  init_std: 0.1
+  iso_std: 0.02
+  line_std: 0.2
+  walker_share: 0.0
+  starts: 1
+  seed: 0
 refine:
   method: none
   iterations: 12
@@ -49,12 +80,15 @@ refine:
   smoothing_std: 0.01
   samples: 16
   seed: 0
+  window_s: 0.0
+  event_timing: false
 pick:
-  candidates: 8
+  candidates: 16
   half_timestep: true
   half_timestep_tolerance: 0.02
+  restarts: 2
 output:
-  dir: /work/runs/s0
-  overwrite: false
+  dir: /work/runs/example_run
+  overwrite: true
 devices:
   count: 0
