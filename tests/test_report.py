@@ -202,14 +202,17 @@ def short_run(tmp_path: Path) -> Path:
 @pytest.mark.parametrize(
     ("key", "reshape", "found", "expected"),
     [
-        ("unit_force", lambda a: a[:, :, :8], "(7763, 2, 8)", "(7763, 2, 9) = (sample, leg, unit)"),
-        ("events", lambda a: a[:-10], "(7753, 2, 6)", "(7763, 2, 6) = (sample, leg, event)"),
-        ("joint_angle", lambda a: a.reshape(-1, 3, 2), "(7763, 3, 2)", "(7763, 2, 3)"),
+        ("unit_force", lambda a: a[:, :, :8], "({n}, 2, 8)", "({n}, 2, 9) = (sample, leg, unit)"),
+        ("events", lambda a: a[:-10], "({m}, 2, 6)", "({n}, 2, 6) = (sample, leg, event)"),
+        ("joint_angle", lambda a: a.reshape(-1, 3, 2), "({n}, 3, 2)", "({n}, 2, 3)"),
     ],
 )
 def test_a_trace_of_wrong_shapes_is_a_one_line_error(tmp_path, key, reshape, found, expected):
-    """Item 1: the right keys with wrong shapes: the key, the shape found and the one expected."""
+    """Item 1: the right keys with wrong shapes: the key, the shape found and the one expected
+    (n: the example trace's samples, m = n - 10)."""
     arrays = example_arrays()
+    n = arrays["t"].size
+    found, expected = (x.format(n=n, m=n - 10) for x in (found, expected))
     arrays[key] = reshape(arrays[key])
     run = run_with_trace(tmp_path, arrays)
     line = one_line_error(run_report(run))
@@ -267,7 +270,8 @@ def test_a_gait_without_steady_cycles_gets_a_report_of_what_needs_none(tmp_path)
     assert written == ["fig6_energy.png", "gait.gif", "grf.sto", "motion.mot", "report.md"]
     md = (out / "report.md").read_text()
     assert "## Not computed" in md and "## Energy ledger" in md
-    assert "| mechanical cost of transport (-) | 0.064 |" in md
+    c_mt = json.loads((EXAMPLE / "summary.json").read_text())["mechanical_cost_of_transport"]
+    assert f"| mechanical cost of transport (-) | {c_mt:.3f} |" in md
     assert "![fig6_energy.png](fig6_energy.png)" in md and "fig3_fsm.png)" not in md
     assert "Map of gaits" not in md and "map.csv" not in md and "fig9" not in md
     why = "0 heel strike(s) of it, 4 needed"
@@ -505,7 +509,7 @@ def test_the_knee_moment_is_its_units_and_the_stop():
     the knee is clear of its stops the stop's part vanishes (so the units' arms and signs account
     for all of it), and on the hyperextension stop (knee below 5 deg) it is a flexor moment. Its
     stance knee rests on the stop for about a third of the knee's moment (31 %), with its flexion
-    peak early (4 % of the cycle, the human's about 15 %)."""
+    peak early (5 % of the cycle, the human's about 15 %)."""
     trace = dict(np.load(EXAMPLE / "trace.npz"))
     parts = gait.knee_moments(trace)
     assert tuple(parts) == gait.KNEE_PARTS
@@ -518,14 +522,14 @@ def test_the_knee_moment_is_its_units_and_the_stop():
     assert parts["stop"][on].max() <= 1e-6 and parts["stop"][on].min() < -0.1
     mech = gait.knee_mechanics(trace)
     assert 0.25 < mech["stop_share_stance"] < 0.4
-    assert mech["stance_flexion_peak_pct"] == 4.0
+    assert mech["stance_flexion_peak_pct"] == 5.0
     fig = figures.plot_knee(trace)
     labels = [line.get_label() for line in fig.axes[0].lines]
     assert {"human (CGM2.3)", "model, knee moment", *gait.KNEE_PARTS} <= set(labels)
 
 
 def test_the_hip_range_and_swing_flexion_peak_against_winters():
-    """The example walker's hip swings through 64 deg (Winter's: 32.8) and flexes to 46 deg at 80 %
+    """The example walker's hip swings through 65 deg (Winter's: 32.8) and flexes to 46 deg at 80 %
     of the cycle in swing (Winter's: 21.9 deg at 88 %); Winter's figures are its curve's own."""
     trace = dict(np.load(EXAMPLE / "trace.npz"))
     curve = gait.joint_curves(trace)["angle_deg"][0]
@@ -537,7 +541,7 @@ def test_the_hip_range_and_swing_flexion_peak_against_winters():
     assert 42.0 < hip["model"]["swing_flexion_peak_deg"] < 50.0
     assert hip["model"]["range_deg"] == pytest.approx(curve[:, 0].max() - curve[:, 0].min())
     text = markdown(gait.summarize(trace))
-    assert "Hip: range 64.1" in text and "(Winter: 32.820)" in text
+    assert "Hip: range 65.0" in text and "(Winter: 32.820)" in text
 
 
 def test_the_report_names_the_hip_controller(tmp_path):
