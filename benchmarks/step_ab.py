@@ -25,8 +25,9 @@ ROOT = Path(__file__).resolve().parent.parent
 WALKER = ROOT / "examples" / "default_run" / "best_params.json"
 
 TIMED = """
-import json, statistics, sys, time
+import json, sys
 import jax, jax.numpy as jnp, numpy as np
+from rollouts_timing import compile_timed, median_time
 from walkopt.model import params, sim
 from walkopt.model.simconfig import SimConfig
 from walkopt.opt.sharding import population_sharding
@@ -36,15 +37,9 @@ phys *= 1.0 + 0.005 * np.random.default_rng(0).standard_normal(phys.shape).astyp
 batch = jax.device_put(jnp.asarray(phys), population_sharding(population))
 s = sim.build(SimConfig(dt=0.0005))
 n = round(seconds / s.cfg.dt)
-run = jax.jit(jax.vmap(lambda q: sim.rollout(s, params.Params.from_vector(q), n))).lower(batch).compile()
-out = jax.block_until_ready(run(batch))
-times = []
-for _ in range(repeats):
-    start = time.perf_counter()
-    jax.block_until_ready(run(batch))
-    times.append(time.perf_counter() - start)
-qpos = np.asarray(out.data.qpos)
-print(json.dumps({"steps_per_s": population * n / statistics.median(times),
+run = compile_timed(jax.vmap(lambda q: sim.rollout(s, params.Params.from_vector(q), n)), batch)[0]
+qpos = np.asarray(jax.block_until_ready(run(batch)).data.qpos)
+print(json.dumps({"steps_per_s": population * n / median_time(lambda: run(batch), repeats),
                   "finite": bool(np.isfinite(qpos).all()), "x_mean": float(np.nanmean(qpos[:, 0]))}))
 """
 
@@ -53,7 +48,7 @@ def measure(src: Path, args: argparse.Namespace) -> dict:
     """One process of `src`: its steps/s, whether every walker stayed finite, mean end position."""
     env = {
         **os.environ,
-        "PYTHONPATH": str(src),
+        "PYTHONPATH": os.pathsep.join([str(src), str(ROOT / "benchmarks")]),  # rollouts_timing
         "XLA_FLAGS": f"--xla_force_host_platform_device_count={os.cpu_count() or 1}",
     }
     argv = [str(args.population), str(args.seconds), str(args.repeats), str(WALKER)]
