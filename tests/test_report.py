@@ -544,7 +544,7 @@ def test_the_hip_range_and_swing_flexion_peak_against_winters():
     assert "Hip: range 65.0" in text and "(Winter: 32.820)" in text
 
 
-def test_the_report_names_the_hip_controller(tmp_path):
+def test_the_report_names_the_hip_controller_and_changed_stops(tmp_path):
     from walkopt.analysis import report as report_mod
     from walkopt.model.vocab import HIP_CONTROLLERS
 
@@ -554,3 +554,7 @@ def test_the_report_names_the_hip_controller(tmp_path):
     (tmp_path / "config.yaml").write_text("control:\n  hip: pid\n")
     assert report_mod.controller_line(tmp_path) == []
     assert "Hip controller: `paper`" in report_mod.controller_line(EXAMPLE)[0]
+    assert "Joint stops" not in report_mod.controller_line(EXAMPLE)[0]  # the model's own stops
+    (tmp_path / "config.yaml").write_text("simulation:\n  knee_stop_deg: 0\n")
+    line = report_mod.controller_line(tmp_path)[0]
+    assert "the knee's at 0 deg of flexion, 40 N·m/deg (the model's: 5 deg, 40 N·m/deg)" in line

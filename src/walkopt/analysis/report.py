@@ -45,7 +45,14 @@ from walkopt.analysis.speed_sweep import SWEEP as SWEEP_CSV
 from walkopt.analysis.speed_sweep import Sweep
 from walkopt.model.trace import TraceError
 from walkopt.model.trace import load as load_trace
-from walkopt.model.vocab import CLUTCHES, JOINTS, MUSCLES, UNITS
+from walkopt.model.vocab import (
+    CLUTCHES,
+    DEFAULT_KNEE_STOP_DEG,
+    DEFAULT_STOP_STIFFNESS,
+    JOINTS,
+    MUSCLES,
+    UNITS,
+)
 
 FIGURES: dict[str, Callable[[gait.Trace], Figure]] = {
     "fig3_fsm.png": plot_fsm,
@@ -508,13 +515,21 @@ HIP_CONTROLLERS = {
 
 
 def controller_line(run_dir: Path) -> list[str]:
-    """The report's line naming the run's hip controller (`control.hip` of its config.yaml), or
-    none when the folder has no config that loads."""
+    """The report's line naming the run's hip controller (`control.hip` of its config.yaml) and,
+    where they differ from the model's, its joint stops; none when no config loads."""
     try:
-        hip = config.load_config(run_dir / "config.yaml").control.hip
+        cfg = config.load_config(run_dir / "config.yaml")
     except config.ConfigError:
         return []
-    return [f"Hip controller: `{hip}` ({HIP_CONTROLLERS[hip]}; docs/model.md, control)."]
+    hip, sim = cfg.control.hip, cfg.simulation
+    line = f"Hip controller: `{hip}` ({HIP_CONTROLLERS[hip]}; docs/model.md, control)."
+    stops = (sim.knee_stop_deg, sim.stop_stiffness_nm_per_deg)
+    if stops != (DEFAULT_KNEE_STOP_DEG, DEFAULT_STOP_STIFFNESS):
+        line += (
+            f" Joint stops: the knee's at {stops[0]:g} deg of flexion, {stops[1]:g} N·m/deg"
+            f" (the model's: {DEFAULT_KNEE_STOP_DEG:g} deg, {DEFAULT_STOP_STIFFNESS:g} N·m/deg)."
+        )
+    return [line]
 
 
 def _summary_gaps(summary_path: Path, summary: Mapping[str, Any]) -> dict[str, list[str]]:
