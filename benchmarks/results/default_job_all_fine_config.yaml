@@ -26,7 +26,6 @@ stages:
       iso_std: 0.03
   - name: map                 # MAP-Elites at 10 gait cycles from every cell of the first map
     kind: discovery
-    simulation:
     cost:
       speed_range_m_s: null
       step_length_range_m: null
