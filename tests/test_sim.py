@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from jax import enable_x64
 
-from walkopt.model import clutch, cost, kinematics, muscle, params, sim, start
+from walkopt.model import body, clutch, cost, kinematics, muscle, params, sim, start
 from walkopt.model.params import Params
 
 
@@ -38,6 +38,26 @@ def test_contact_point_kinematics_match_mujoco(s):
             for n in ("heel_r", "toe_r", "heel_l", "toe_l")
         ]
         np.testing.assert_allclose(ours, d.site_xpos[ids][:, [0, 2]], atol=1e-5)
+
+
+def test_contact_point_jacobian_matches_mujoco(s):
+    """`site_jacobian` in closed form against MuJoCo C's mj_jacSite (x and z rows) and jacfwd."""
+    rng = np.random.default_rng(2)
+    d = mujoco.MjData(s.mj)
+    jac_c = np.zeros((3, s.mj.nv))
+    ids = [mujoco.mj_name2id(s.mj, mujoco.mjtObj.mjOBJ_SITE, n) for n in body.SITES]
+    for _ in range(5):
+        q = rng.uniform(-0.8, 0.8, 9)
+        d.qpos[:] = q
+        mujoco.mj_kinematics(s.mj, d)
+        mujoco.mj_comPos(s.mj, d)
+        pts, jac = (np.asarray(a) for a in kinematics.site_jacobian(s.geo, jnp.asarray(q)))
+        np.testing.assert_allclose(pts, kinematics.site_positions(s.geo, jnp.asarray(q)), atol=0)
+        for k, site in enumerate(ids):
+            mujoco.mj_jacSite(s.mj, d, jac_c, None, site)
+            np.testing.assert_allclose(jac[k], jac_c[[0, 2]], atol=1e-5)
+        ad = jax.jacfwd(lambda x: kinematics.site_positions(s.geo, x))(jnp.asarray(q, jnp.float32))
+        np.testing.assert_allclose(jac, ad, atol=1e-5)
 
 
 def test_start_pose_is_double_support_at_right_heel_strike(s):

@@ -2,8 +2,8 @@
 
 The tree is read once from the MjModel (`geometry`); `frames` then gives every body's origin and
 pitch in the sagittal (x, z) plane and matches MuJoCo's xpos / site_xpos (tests). All functions
-broadcast over leading axes of qpos, so one implementation serves the physics (with `jax.jacfwd`
-for the contact Jacobians) and the drawings of a whole trace.
+broadcast over leading axes of qpos, so one implementation serves the physics (with the contact
+points' Jacobian in closed form, `site_jacobian`) and the drawings of a whole trace.
 """
 
 from __future__ import annotations
@@ -62,10 +62,39 @@ def frames(
     return pos, phi
 
 
+def _sites(
+    geo: Geometry, pos: dict[int, jnp.ndarray], phi: dict[int, jnp.ndarray]
+) -> list[jnp.ndarray]:
+    """World (x, z) [..., 2] of each contact point from the body frames."""
+    return [pos[b] + rotate(phi[b], sp) for b, sp in zip(geo.site_body, geo.site_pos, strict=True)]
+
+
 def site_positions(geo: Geometry, qpos: jnp.ndarray) -> jnp.ndarray:
     """World (x, z) of the heel and ball points [..., 4, 2] (order of `body.SITES`)."""
+    return jnp.stack(_sites(geo, *frames(geo, qpos)), axis=-2)
+
+
+def _perp(v: jnp.ndarray) -> jnp.ndarray:
+    """d rotate(phi, v) / d phi: (v_z, -v_x) for the (x, z) vector v [..., 2]."""
+    return jnp.stack([v[..., 1], -v[..., 0]], axis=-1)
+
+
+def site_jacobian(geo: Geometry, qpos: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """The contact points [..., 4, 2] and their Jacobian d(x, z) / d qpos [..., 4, 2, nq].
+
+    A hinge (and the root's pitch) turns every point below it about the hinge's origin o, so
+    d p / d phi = (p_z - o_z, o_x - p_x); each joint's angle enters phi with its `AXIS_SIGN`.
+    """
     pos, phi = frames(geo, qpos)
-    return jnp.stack(
-        [pos[b] + rotate(phi[b], sp) for b, sp in zip(geo.site_body, geo.site_pos, strict=True)],
-        axis=-2,
-    )
+    points = _sites(geo, pos, phi)
+    zero = jnp.zeros_like(qpos[..., :2])
+    unit = (zero.at[..., 0].set(1.0), zero.at[..., 1].set(1.0))  # root_x, root_z
+    columns = []
+    for b, p in zip(geo.site_body, points, strict=True):
+        col = [*unit] + [zero] * (qpos.shape[-1] - 2)
+        col[2] = _perp(p - pos[1])
+        while b > 1:
+            col[1 + b] = AXIS_SIGN[b] * _perp(p - pos[b])
+            b = geo.parent[b]
+        columns.append(jnp.stack(col, axis=-1))
+    return jnp.stack(points, axis=-2), jnp.stack(columns, axis=-3)

@@ -19,7 +19,6 @@ uniform and nothing raises inside jit.
 
 from __future__ import annotations
 
-import functools
 from typing import NamedTuple
 
 import jax
@@ -146,10 +145,9 @@ class Out(NamedTuple):
 def sense(sim: Simulator, x: Step) -> Step:
     """Joint angles, contact-point kinematics and the controllers' body-frame signals."""
     qpos, qvel = x.s.data.qpos, x.s.data.qvel
-    fk = functools.partial(kinematics.site_positions, sim.geo)
-    jac = jax.jacfwd(fk)(qpos)
+    pts, jac = kinematics.site_jacobian(sim.geo, qpos)
     q, qd = qpos[3:].reshape(2, 3), qvel[3:].reshape(2, 3)
-    k = Sense(q, qd, fk(qpos), jac @ qvel, jac, start.hip_signals(qpos, qvel))
+    k = Sense(q, qd, pts, jac @ qvel, jac, start.hip_signals(qpos, qvel))
     return x.replace(k=k)
 
 
