@@ -1,11 +1,12 @@
-# Issue 34, the knee on its stop: MAP-Elites over speed x the stance knee's stop share (the knee
+# The knee on its stop: MAP-Elites over speed x the stance knee's stop share (the knee
 # hyperextension stop's part of the stance knee's absolute moment impulse, walkopt.opt.discovery)
 # around the default job's walker, so that the map shows what a knee carried by its clutch units
 # costs (docs/results.md, "The knee on its stop").
 #   python -m walkopt.search configs/knee_map.yaml
 problem: walking
 ga:
-  start: ../examples/default_run/best_params.json  # the default job's walker (stop share 0.28)
+  start: ../benchmarks/results/default_job_leaner_seed1_best_params.json  # the default job's
+  # seed-1 walker of the leaner step (stop share 0.28), around which the shipped map was made
 cost:
   speed_range_m_s: null       # the paper's cost: the map spans every speed and stop share
 stages:

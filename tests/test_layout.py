@@ -108,7 +108,7 @@ def test_no_import_cycle():
         visit(node, ())
 
 
-MAX_FUNCTION_LINES = 60  # issue 33: from `def` to its last line, docstring included
+MAX_FUNCTION_LINES = 60  # from `def` to its last line, docstring included
 
 
 def test_no_function_is_over_60_lines():

@@ -3,7 +3,7 @@
 #   python -m walkopt.search benchmarks/results/knee_map_stops4_config.yaml
 problem: walking
 ga:
-  start: ../../examples/default_run/best_params.json  # the default job's walker (found at 5 deg)
+  start: default_job_leaner_seed1_best_params.json  # the default job's seed-1 walker of the leaner step (found at 5 deg)
 cost:
   speed_range_m_s: null       # the paper's cost: the map spans every speed and stop share
 stages:
