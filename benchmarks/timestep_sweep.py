@@ -49,6 +49,9 @@ def main() -> int:
 
     sp = params.space(cfg.control.hip)
     x = np.stack([np.asarray(sp.to_normalized(p), np.float32) for p in sets])
+    # a single walker is run twice: the objective keeps a lone walker's latest run, so its second
+    # (timed) call would return the first's metrics without running
+    x = x if len(x) > 1 else np.repeat(x, 2, axis=0)
     rows: dict[float, dict] = {}
     for ms in sorted(set(args.steps_ms) | {args.reference_ms}):
         objective = walking.walking_objective(at_timestep(cfg, ms * 1e-3))
@@ -64,7 +67,7 @@ def main() -> int:
             "speed": m["mean_speed_m_s"].tolist(),
             "residual": (m["energy/residual_J"] / m["energy/ce_positive_J"].sum(-1)).tolist(),
         }
-        print(f"{ms:g} ms: {wall:.1f} s for {len(sets)} rollouts", file=sys.stderr)
+        print(f"{ms:g} ms: {wall:.1f} s for {len(x)} rollouts", file=sys.stderr)
     ref = rows[args.reference_ms]
     results = {"reference_ms": args.reference_ms, "walkers": {}}
     for i, path in enumerate(args.files):

@@ -508,8 +508,8 @@ def test_the_knee_moment_is_its_units_and_the_stop():
     """The example walker's knee moment split by carrier: the parts sum to the joint moment; where
     the knee is clear of its stops the stop's part vanishes (so the units' arms and signs account
     for all of it), and on the hyperextension stop (knee below 5 deg) it is a flexor moment. Its
-    stance knee rests on the stop for about a third of the knee's moment (31 %), with its flexion
-    peak early (5 % of the cycle, the human's about 15 %)."""
+    stance knee rests on the stop for about a third of the knee's moment (32 %), with its flexion
+    peak early (4 % of the cycle, the human's about 15 %)."""
     trace = dict(np.load(EXAMPLE / "trace.npz"))
     parts = gait.knee_moments(trace)
     assert tuple(parts) == gait.KNEE_PARTS
@@ -522,14 +522,14 @@ def test_the_knee_moment_is_its_units_and_the_stop():
     assert parts["stop"][on].max() <= 1e-6 and parts["stop"][on].min() < -0.1
     mech = gait.knee_mechanics(trace)
     assert 0.25 < mech["stop_share_stance"] < 0.4
-    assert mech["stance_flexion_peak_pct"] == 5.0
+    assert mech["stance_flexion_peak_pct"] == 4.0
     fig = figures.plot_knee(trace)
     labels = [line.get_label() for line in fig.axes[0].lines]
     assert {"human (CGM2.3)", "model, knee moment", *gait.KNEE_PARTS} <= set(labels)
 
 
 def test_the_hip_range_and_swing_flexion_peak_against_winters():
-    """The example walker's hip swings through 65 deg (Winter's: 32.8) and flexes to 46 deg at 80 %
+    """The example walker's hip swings through 66 deg (Winter's: 32.8) and flexes to 46 deg at 79 %
     of the cycle in swing (Winter's: 21.9 deg at 88 %); Winter's figures are its curve's own."""
     trace = dict(np.load(EXAMPLE / "trace.npz"))
     curve = gait.joint_curves(trace)["angle_deg"][0]
@@ -541,7 +541,7 @@ def test_the_hip_range_and_swing_flexion_peak_against_winters():
     assert 42.0 < hip["model"]["swing_flexion_peak_deg"] < 50.0
     assert hip["model"]["range_deg"] == pytest.approx(curve[:, 0].max() - curve[:, 0].min())
     text = markdown(gait.summarize(trace))
-    assert "Hip: range 65.0" in text and "(Winter: 32.820)" in text
+    assert "Hip: range 65.5" in text and "(Winter: 32.820)" in text
 
 
 def test_the_report_names_the_hip_controller_and_changed_stops(tmp_path):

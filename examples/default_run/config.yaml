@@ -10,6 +10,8 @@ simulation:
   chunk_s: 0.5
   start_speed_factors:
   - 1.0
+  knee_stop_deg: 5.0
+  stop_stiffness_nm_per_deg: 40.0
 control:
   hip: paper
 cost:
@@ -148,7 +150,7 @@ pick:
   half_timestep_tolerance: 0.02
   restarts: 1
 output:
-  dir: /work/runs/default_seed1
+  dir: /work/runs/default_seed1_j
   overwrite: true
 devices:
   count: 0

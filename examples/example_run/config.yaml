@@ -10,6 +10,8 @@ simulation:
   chunk_s: 0.5
   start_speed_factors:
   - 1.0
+  knee_stop_deg: 5.0
+  stop_stiffness_nm_per_deg: 40.0
 control:
   hip: paper
 cost:
@@ -88,7 +90,7 @@ pick:
   half_timestep_tolerance: 0.02
   restarts: 2
 output:
-  dir: /work/runs/example_run
+  dir: /work/runs/example_run_j
   overwrite: true
 devices:
   count: 0
