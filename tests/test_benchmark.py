@@ -50,6 +50,7 @@ def check_rows(rows: list[dict]) -> None:
         assert r["steps_per_s"] == pytest.approx(r["rollouts_per_s"] * N_STEPS)
 
 
+@pytest.mark.slow  # the benchmark end to end; what --quick reads stays
 def test_tiny_sweep_and_native_baseline(tmp_path):
     doc, out = run_script(
         tmp_path,

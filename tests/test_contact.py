@@ -194,6 +194,7 @@ def test_dropped_body_rests_on_its_weight_without_drift():
     assert np.abs(grf[-200:, :, 0].sum(-1)).mean() < 0.01 * weight
 
 
+@pytest.mark.slow  # two full drops
 def test_halving_the_time_step_changes_a_drop_by_a_few_percent():
     kw = {"seconds": 1.0, "kp": 400.0, "kd": 10.0, "height": 0.03}
     _, g1, _, q1 = _drop(0.0005, **kw)

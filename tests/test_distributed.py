@@ -115,6 +115,7 @@ def history(path: Path) -> list[dict]:
         ]
 
 
+@pytest.mark.slow  # two searches, one in two processes
 def test_two_process_search_matches_one_process(tmp_path):
     config = tmp_path / "c.yaml"
     config.write_text(

@@ -152,6 +152,7 @@ print(jax.device_count(), bool(jnp.isfinite(out.data.qpos).all()))
 """
 
 
+@pytest.mark.slow  # 1024 walkers in one call
 def test_a_batch_of_512_walkers_per_host_device_steps() -> None:
     """1024 walkers on 2 host devices in one call (with a LAPACK LU of 512 systems per device in one
     call this never finished: its thread-pool fan-out waited on threads busy with the step)."""

@@ -25,6 +25,7 @@ def short_config(tmp_path):
     return path
 
 
+@pytest.mark.slow  # a full rollout and its trace through the CLI
 def test_json_metrics_and_trace(short_config, tmp_path, capsys):
     trace = tmp_path / "trace.npz"
     code = evaluate.main(["--config", str(short_config), "--json", "--trace", str(trace)])

@@ -57,8 +57,8 @@ def test_the_rollouts_stance_knee_impulses_are_its_traces():
     split (`knee_moments`: the units' part and the stop's, the rest) summed over the stance
     samples of both legs, up to float32 rounding (1e-4 found); their stop share is the report's
     (`knee_mechanics`: leg 0 over the steady cycles 2-12) within 0.04. What the report leaves out
-    is the start: the first stance from the human posture rests more on the stop (0.30 over the
-    whole rollout against 0.28; both legs agree within 0.01 over the steady cycles)."""
+    is the start: the first stance from the human posture rests more on the stop (the whole
+    rollout's share is within 0.04 of the steady cycles')."""
     from walkopt.analysis import gait
     from walkopt.opt import discovery
     from walkopt.walking import objective

@@ -69,8 +69,13 @@ def test_books_close_for_64_random_parameter_sets():
 
 @pytest.mark.parametrize(
     "stops",
-    [{"knee_stop_deg": 0.0}, {"knee_stop_deg": 10.0}, {"stop_stiffness_nm_per_deg": 0.3}],
-    ids=["knee_stop_0deg", "knee_stop_10deg", "softest_stops"],
+    [
+        pytest.param({"knee_stop_deg": 0.0}, id="knee_stop_0deg"),
+        pytest.param({"knee_stop_deg": 10.0}, id="knee_stop_10deg", marks=pytest.mark.slow),
+        pytest.param(
+            {"stop_stiffness_nm_per_deg": 0.3}, id="softest_stops", marks=pytest.mark.slow
+        ),
+    ],
 )
 def test_books_close_with_other_joint_stops(stops):
     """The knee stop at either end of its range, and every stop at its softest (GH2010's

@@ -37,6 +37,7 @@ def _read(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow  # three sweeps end to end; the bad-argument tests stay
 def test_a_walker_column_is_verified_and_a_faller_column_is_not(tmp_path, capsys):
     walker, faller = params.defaults(), params.literature()
     run = _run(

@@ -99,6 +99,7 @@ def two_sims() -> tuple[sim.Simulator, sim.Simulator]:
     return sim.build(cfg), sim.build(sim.SimConfig(dt=0.0005, time_limit=1.0, event_timing=True))
 
 
+@pytest.mark.slow  # 2000 steps twice, with and without the timing carriers
 def test_event_timing_leaves_the_rollout_unchanged(two_sims):
     """2000 steps (heel strike, foot flat, toe off and the swing events of both legs): every
     state leaf but the timing memory is bit-identical with and without the carriers."""
