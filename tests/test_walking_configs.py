@@ -15,6 +15,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from walkopt.config import ES_ALGORITHMS, STAGE_SECTIONS
+from walkopt.model.vocab import MAX_DT, MIN_DT
 
 ROOT = Path(__file__).resolve().parents[1]
 PROG = "walkopt.search"
@@ -25,7 +26,7 @@ BASES = {
 
 # values that are wrong for the field whatever else the config says: out of bounds or wrong type
 BAD_VALUES: dict[tuple[str, str], list] = {
-    ("simulation", "timestep_s"): [0.001, 0, -1e-4, "fast", None],
+    ("simulation", "timestep_s"): [MAX_DT * 1.1, MIN_DT / 2, 0, -1e-4, "fast", None],
     ("simulation", "gait_cycles"): [0, 101, 2.5, "ten"],
     ("simulation", "time_limit_s"): [0, 601, None],
     ("simulation", "hip_switch_event"): ["toe_off", 3],
