@@ -234,15 +234,9 @@ def test_bad_discovery_settings_are_one_line_errors(tmp_path, capsys, change, me
     assert err.count("\n") == 1 and message.split(":")[0] in err
 
 
-def test_the_knee_stop_share_is_the_stops_part_of_the_stance_knee_impulse():
-    """S / (S + U) per walker, by hand: 30 / (30 + 90), 0 / 50, 12 / 12, and 0 for a walker
-    whose knee carried nothing (0 / 0: a faller at its first step)."""
-    m = {
-        "knee_stop_impulse_Nms": np.array([30.0, 0.0, 12.0, 0.0], np.float32),
-        "knee_units_impulse_Nms": np.array([90.0, 50.0, 0.0, 0.0], np.float32),
-    }
-    share = discovery.DESCRIPTORS["knee_stop_share"](np.zeros((4, 19)), m)
-    np.testing.assert_allclose(share, [0.25, 0.0, 1.0, 0.0], rtol=1e-6)
+def test_the_knee_stop_share_descriptor_is_the_rollouts_share():
+    """The descriptor is the metric `knee_stop_share` (`walkopt.model.cost.knee_stop_share`)."""
+    m = {"knee_stop_share": np.array([0.25, 0.0, 1.0, 0.0], np.float32)}
     knee = {"descriptors": ["speed_m_s", "knee_stop_share"], "lower": [0.6, 0.0]}
     knee.update(upper=[1.6, 0.5], bins=[10, 10])
     cfg = parse_config({"stages": [{"name": "map", "kind": "discovery", "discovery": knee}]})

@@ -60,7 +60,7 @@ def test_the_rollouts_stance_knee_impulses_are_its_traces():
     is the start: the first stance from the human posture rests more on the stop (the whole
     rollout's share is within 0.04 of the steady cycles')."""
     from walkopt.analysis import gait
-    from walkopt.opt import discovery
+    from walkopt.model import cost
     from walkopt.walking import objective
 
     run = EXAMPLES / "default_run"
@@ -79,6 +79,6 @@ def test_the_rollouts_stance_knee_impulses_are_its_traces():
     m["knee_units_impulse_Nms"] = st.metrics.knee_units_impulse
     np.testing.assert_allclose(m["knee_stop_impulse_Nms"], stop, rtol=1e-3)
     np.testing.assert_allclose(m["knee_units_impulse_Nms"], units, rtol=1e-3)
-    share = float(discovery.knee_stop_share({k: np.asarray(v) for k, v in m.items()}))
+    share = float(cost.knee_stop_share(st.metrics))
     report = gait.knee_mechanics(tr)["stop_share_stance"]
     assert 0.2 < report < 0.4 and abs(share - report) < 0.04, (share, report)

@@ -108,6 +108,26 @@ def test_step_length_band_adds_its_weight_per_m_outside_the_band():
     assert float(cost.mean_step_length(fell)) == 0.0
 
 
+def test_the_knee_stop_share_and_its_band():
+    """S / (S + U) by hand: 30 / (30 + 90), 0 / 50, 12 / 12, and 0 for a knee that carried nothing
+    (0 / 0: a faller at its first step); a band [0, 0.1] of weight 2 adds 2 per unit above 0.1."""
+    mass = 81.9
+    walkers = _metrics(
+        distance=np.full(4, 12.0), steps=np.full(4, 20), cycles=np.full(4, 10),
+        work_ce=np.full(4, 420.0), done=np.ones(4, bool), finish_time=np.full(4, 15.0),
+        knee_stop_impulse=[30.0, 0.0, 12.0, 0.0], knee_units_impulse=[90.0, 50.0, 0.0, 0.0],
+    )  # fmt: skip
+    share = np.asarray(cost.knee_stop_share(walkers))
+    np.testing.assert_allclose(share, [0.25, 0.0, 1.0, 0.0], rtol=1e-6)
+    c_mt = 420.0 / (mass * 9.81 * 12.0)
+    knee = cost.Bands(knee_stop=cost.Band(0.0, 0.1, weight=2.0))
+    penalty = [2.0 * 0.15, 0.0, 2.0 * 0.9, 0.0]
+    np.testing.assert_allclose(cost.cost(walkers, mass, knee), c_mt + np.array(penalty), rtol=1e-5)
+    fell = _metrics(distance=2.5, steps=4, cycles=2, fallen=True, fall_time=3.1)
+    fell = fell.replace(knee_stop_impulse=np.asarray(5.0))
+    assert float(cost.cost(fell, mass, knee)) == pytest.approx(10.0 / 6.5)
+
+
 def test_config_speed_band_reaches_the_rollout_cost():
     doc = {"simulation": {"gait_cycles": 2, "time_limit_s": 4.0}}
     free = objective.walking_objective(config.parse_config(doc))

@@ -37,6 +37,8 @@ BAD_VALUES: dict[tuple[str, str], list] = {
     ("cost", "half_timestep"): ["yes please", 1],
     ("cost", "step_length_range_m"): [[0.9, 0.7], [0.7], [0.5, 2.5], "long"],
     ("cost", "step_length_weight"): [-1, 1e4, "heavy"],
+    ("cost", "knee_stop_share_range"): [[0.5, 0.1], [0.1], [0.0, 1.5], "low"],
+    ("cost", "knee_stop_share_weight"): [-1, 1e4, "heavy"],
     ("ga", "population"): [2, 0, 16.5, "many", True],
     ("ga", "generations"): [0, -1],
     ("ga", "mutation_std"): [0, 1.5],

@@ -143,7 +143,9 @@ class GA(_Section):
 class Cost(_Section):
     """The cost (paper eq. 6-8); `speed_range_m_s` adds `speed_weight` per m/s of mean walking
     speed outside the range to c_mt, `step_length_range_m` adds `step_length_weight` per m of mean
-    step length outside it (see `walkopt.model.cost.Bands`); null is the paper's cost.
+    step length outside it, `knee_stop_share_range` adds `knee_stop_share_weight` per unit of the
+    knee stop's share of the stance knee moment impulse outside it (see
+    `walkopt.model.cost.Bands`); null is the paper's cost.
     `half_timestep` scores each candidate by the worse of its cost at the time step and at half of
     it (nominal start), so the search sees whether its gait exists at both."""
 
@@ -153,14 +155,20 @@ class Cost(_Section):
         None
     )
     step_length_weight: float = Field(1.0, ge=0.0, le=1000.0)
+    knee_stop_share_range: (
+        Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] | None
+    ) = None
+    knee_stop_share_weight: float = Field(1.0, ge=0.0, le=1000.0)
     half_timestep: bool = False
 
-    @field_validator("speed_range_m_s", "step_length_range_m")
+    @field_validator("speed_range_m_s", "step_length_range_m", "knee_stop_share_range")
     @classmethod
     def _range_ordered(
         cls, v: tuple[float, float] | None, info: ValidationInfo
     ) -> tuple[float, float] | None:
-        top = {"speed_range_m_s": 5.0, "step_length_range_m": 2.0}[info.field_name]
+        top = {"speed_range_m_s": 5.0, "step_length_range_m": 2.0, "knee_stop_share_range": 1.0}[
+            info.field_name
+        ]
         if v is not None and not 0.0 <= v[0] < v[1] <= top:
             raise ValueError(
                 f"cost.{info.field_name}: must be [low, high] with 0 <= low < high <= {top:g}, "

@@ -77,6 +77,7 @@ SCORED = (
     ("joint_limit_work_J", "J", "the joint stops' work (booked, not in the cost)"),
     ("knee_stop_impulse_Nms", "N·m·s", "integral of |knee stop torque| in stance, both legs"),
     ("knee_units_impulse_Nms", "N·m·s", "the same of the knee clutch units, sum of |torque|"),
+    ("knee_stop_share", "", "stop / (stop + units) of those two impulses"),
 )
 """The scored rollout: the cost's gait cycles, from the worst start speed of the config."""
 TRACED = (

@@ -133,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
                 update={
                     "speed_range_m_s": None,
                     "step_length_range_m": None,
+                    "knee_stop_share_range": None,
                     "half_timestep": False,
                 }
             ),

@@ -1,4 +1,4 @@
-"""The cost of a rollout (Endo & Herr eq. 6-8), optionally with walking-speed and step-length bands.
+"""The cost of a rollout (Endo & Herr eq. 6-8), optionally with bands on gait measures.
 
     cost = 10 / (D + N)        if the walker falls (or has not completed the gait cycles in time)
          = c_mt = W+ / (M D)   otherwise, with M the body weight (N),
@@ -10,7 +10,9 @@ The paper leaves the walking speed and the step length free. With a `Band` [lo, 
 measure x a walker pays w * (max(lo - x, 0) + max(x - hi, 0)) on top of c_mt (`Bands`): the mean
 speed v = D / T over the gait cycles (T their duration; w per m/s) and the mean step length D / N
 (w per m): economy at a chosen speed and step length (so cadence), as a designer or a treadmill
-protocol asks for it.
+protocol asks for it. A third band on the knee stop's share S / (S + U) of the stance knee's
+absolute moment impulse (S the stop's, U the five knee units'; w per unit of share) asks for a
+knee carried by its clutch units (Endo & Herr's hypothesis) instead of by its hyperextension stop.
 """
 
 from __future__ import annotations
@@ -46,10 +48,12 @@ class Band:
 
 @dataclasses.dataclass(frozen=True)
 class Bands:
-    """The cost's optional bands: mean walking speed (m/s) and mean step length (m)."""
+    """The cost's optional bands: mean walking speed (m/s), mean step length (m) and the knee
+    stop's share of the stance knee moment (dimensionless)."""
 
     speed: Band | None = None
     step: Band | None = None
+    knee_stop: Band | None = None
 
 
 NO_BANDS = Bands()  # the paper's cost
@@ -65,6 +69,13 @@ def mean_step_length(m: Metrics) -> jnp.ndarray:
     return jnp.where(m.done, m.distance / jnp.maximum(m.steps, 1), 0.0)
 
 
+def knee_stop_share(m: Metrics) -> jnp.ndarray:
+    """S / (S + U), the stop's share of the stance knee's absolute moment impulse over the rollout
+    (both legs; S the stop's, U the five knee units'); 0 where both are 0."""
+    total = m.knee_stop_impulse + m.knee_units_impulse
+    return jnp.where(total > 0.0, m.knee_stop_impulse / jnp.where(total > 0.0, total, 1.0), 0.0)
+
+
 def band_penalty(value: jnp.ndarray, band: Band) -> jnp.ndarray:
     """w * (max(lo - x, 0) + max(x - hi, 0)), dimensionless like c_mt."""
     return band.weight * (jnp.maximum(band.low - value, 0.0) + jnp.maximum(value - band.high, 0.0))
@@ -74,7 +85,12 @@ def cost(m: Metrics, mass: float, bands: Bands = NO_BANDS) -> jnp.ndarray:
     """Paper eq. 6: c_mt (+ the bands' penalties) for a walker that completed the gait cycles,
     else 10 / (D + N)."""
     walked = cost_of_transport(m.work_ce, mass, m.distance)
-    for measure, band in ((mean_speed, bands.speed), (mean_step_length, bands.step)):
+    measures = (
+        (mean_speed, bands.speed),
+        (mean_step_length, bands.step),
+        (knee_stop_share, bands.knee_stop),
+    )
+    for measure, band in measures:
         if band is not None:
             walked = walked + band_penalty(measure(m), band)
     return jnp.where(m.done, walked, fall_cost(m.distance, m.steps))

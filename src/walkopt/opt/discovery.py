@@ -25,21 +25,13 @@ Metrics = dict[str, np.ndarray]
 DESCRIPTORS: dict[str, Callable[[np.ndarray, Metrics], np.ndarray]] = {
     "speed_m_s": lambda x, m: m["distance_m"] / m["sim_time_s"],
     "step_length_m": lambda x, m: m["distance_m"] / np.maximum(m["steps"], 1),
-    "knee_stop_share": lambda x, m: knee_stop_share(m),
+    "knee_stop_share": lambda x, m: m["knee_stop_share"],
     "coordinate_0": lambda x, m: x[:, 0],
     "coordinate_1": lambda x, m: x[:, 1],
 }
 """Each descriptor of a batch x [P, dim] from its metrics: the scored rollout's distance over its
 time and over its steps, the stop's share of its stance knee moment (a faller's too), or a test
 problem's first coordinates."""
-
-
-def knee_stop_share(m: Metrics) -> np.ndarray:
-    """The stance knee's stop share S / (S + U) of the stop's and the knee units' moment impulses
-    S, U (N·m·s, `knee_stop_impulse_Nms`, `knee_units_impulse_Nms`); 0 where both are 0."""
-    stop, units = m["knee_stop_impulse_Nms"], m["knee_units_impulse_Nms"]
-    total = stop + units
-    return np.where(total > 0.0, stop / np.where(total > 0.0, total, 1.0), 0.0)
 
 
 @dataclasses.dataclass(frozen=True)

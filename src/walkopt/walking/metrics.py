@@ -36,6 +36,7 @@ def metrics(
         "joint_limit_work_J": m.work_limits,
         "knee_stop_impulse_Nms": m.knee_stop_impulse,
         "knee_units_impulse_Nms": m.knee_units_impulse,
+        "knee_stop_share": cost_mod.knee_stop_share(m),
         **{f"{ENERGY}{k}": v for k, v in ledger.summary(m.ledger).items()},
     }
 

@@ -31,7 +31,8 @@ def space(cfg: Config) -> params.Space:
 
 
 def bands(cfg: Config) -> cost_mod.Bands:
-    """The cost's speed and step-length bands of a validated config (none: the paper's cost)."""
+    """The cost's speed, step-length and knee-stop bands of a validated config (none: the paper's
+    cost)."""
     c = cfg.cost
 
     def band(span: tuple[float, float] | None, weight: float) -> cost_mod.Band | None:
@@ -42,6 +43,7 @@ def bands(cfg: Config) -> cost_mod.Bands:
     return cost_mod.Bands(
         speed=band(c.speed_range_m_s, c.speed_weight),
         step=band(c.step_length_range_m, c.step_length_weight),
+        knee_stop=band(c.knee_stop_share_range, c.knee_stop_share_weight),
     )
 
 
