@@ -290,7 +290,10 @@ class Devices(_Section):
 
 
 STAGE_SECTIONS = ("simulation", "cost", "ga", "discovery")  # what a stage may change
-_LATER_SIMULATION_KEYS = ("knee_stop_deg", "stop_stiffness_nm_per_deg")  # hashed off default
+_LATER_KEYS = {  # settings added after runs were fingerprinted: hashed only off their defaults
+    "simulation": ("knee_stop_deg", "stop_stiffness_nm_per_deg"),
+    "cost": ("knee_stop_share_range", "knee_stop_share_weight"),
+}
 RESERVED_STAGE_NAMES = ("refine", "done")  # the refinement's and the checkpoint's own names
 RESTART_SUFFIX = re.compile(r"_r[0-9]+$")  # the stages of restart N are named <stage>_rN
 _STAGE = "stage"  # validation context of one stage's merged settings
@@ -452,14 +455,15 @@ class Config(_Section):
     def fingerprint(self) -> str:
         """Hash of everything that determines the results: all but `output`, and the content of
         the parameter file the search starts from (None when it cannot be read). Settings added
-        after runs were fingerprinted (`control`, the joint stops) are hashed only off their
-        defaults, so those runs keep their fingerprints."""
+        after runs were fingerprinted (`control`, the joint stops, the knee-stop band) are hashed
+        only off their defaults, so those runs keep their fingerprints."""
         doc = self.model_dump(exclude={"output"})
         if self.control == Control():  # the fingerprints of runs from before `control` existed
             del doc["control"]
-        for key in _LATER_SIMULATION_KEYS:  # likewise: those of runs from before these keys
-            if doc["simulation"][key] == Simulation.model_fields[key].default:
-                del doc["simulation"][key]
+        for section, keys in _LATER_KEYS.items():  # likewise: those of runs from before these keys
+            fields = type(getattr(self, section)).model_fields
+            for key in (k for k in keys if doc[section][k] == fields[k].default):
+                del doc[section][key]
         start = self.start()
         if start.endswith(".json"):
             try:

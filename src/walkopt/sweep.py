@@ -23,6 +23,12 @@ from walkopt import config as config_mod
 from walkopt.analysis.speed_sweep import COLUMNS, SWEEP
 
 PROG = "walkopt.sweep"
+PAPER_COST = {  # the sweep scores each walker by c_mt alone (no band), one run from the nominal start
+    "speed_range_m_s": None,
+    "step_length_range_m": None,
+    "knee_stop_share_range": None,
+    "half_timestep": False,
+}
 
 
 def _parser() -> cli.Parser:
@@ -129,14 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     nominal = last.model_copy(
         update={
             "simulation": last.simulation.model_copy(update={"start_speed_factors": (1.0,)}),
-            "cost": last.cost.model_copy(
-                update={
-                    "speed_range_m_s": None,
-                    "step_length_range_m": None,
-                    "knee_stop_share_range": None,
-                    "half_timestep": False,
-                }
-            ),
+            "cost": last.cost.model_copy(update=PAPER_COST),
         }
     )
     objective = walking.walking_objective(nominal)
