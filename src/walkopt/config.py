@@ -220,7 +220,7 @@ class Discovery(_Section):
     )
     """`speed_m_s` (distance / time) and `step_length_m` (distance / steps) of the scored
     rollout; `knee_stop_share`, the hyperextension stop's share of its stance knee's absolute
-    moment impulse, stop / (stop + knee units), 0 without either (`opt.discovery.knee_stop_share`);
+    moment impulse, stop / (stop + knee units), 0 without either (`model.cost.knee_stop_share`);
     `coordinate_0`, `coordinate_1` (the first two of the normalized box) for the test problems."""
     lower: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] = (0.2, 0.2)
     upper: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] = (1.8, 1.0)
