@@ -186,7 +186,8 @@ FINGERPRINTS = {  # before the joint-stop settings existed (commit 409dde8)
 
 
 def test_joint_stops_enter_the_fingerprint_only_off_their_defaults():
-    """Runs from before the joint-stop settings keep their fingerprints; another stop changes it."""
+    """Runs from before the joint-stop settings and the knee-stop band keep their fingerprints;
+    another stop or a band changes it."""
     assert Config().fingerprint() == FINGERPRINTS["defaults"]
     for path in [k for k in FINGERPRINTS if k != "defaults"]:
         assert load_config(ROOT / path).fingerprint() == FINGERPRINTS[path], path
@@ -194,6 +195,11 @@ def test_joint_stops_enter_the_fingerprint_only_off_their_defaults():
     assert parse_config({"simulation": stops}).fingerprint() == FINGERPRINTS["defaults"]
     for key, value in (("knee_stop_deg", 0.0), ("stop_stiffness_nm_per_deg", 400.0)):
         other = parse_config({"simulation": {key: value}}).fingerprint()
+        assert other != FINGERPRINTS["defaults"], key
+    band = {"knee_stop_share_range": None, "knee_stop_share_weight": 1.0}
+    assert parse_config({"cost": band}).fingerprint() == FINGERPRINTS["defaults"]
+    for key, value in (("knee_stop_share_range", [0.0, 0.1]), ("knee_stop_share_weight", 0.2)):
+        other = parse_config({"cost": {key: value}}).fingerprint()
         assert other != FINGERPRINTS["defaults"], key
 
 

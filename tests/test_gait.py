@@ -75,10 +75,8 @@ def test_the_rollouts_stance_knee_impulses_are_its_traces():
     weight = float(tr["mass"]) * float(tr["dt_sample"])  # N·m/kg per sample -> N·m·s
     stop = weight * np.abs(parts["stop"][stance]).sum()
     units = weight * sum(np.abs(parts[u][stance]).sum() for u in gait.KNEE_UNITS)
-    m = {"knee_stop_impulse_Nms": st.metrics.knee_stop_impulse}
-    m["knee_units_impulse_Nms"] = st.metrics.knee_units_impulse
-    np.testing.assert_allclose(m["knee_stop_impulse_Nms"], stop, rtol=1e-3)
-    np.testing.assert_allclose(m["knee_units_impulse_Nms"], units, rtol=1e-3)
+    np.testing.assert_allclose(st.metrics.knee_stop_impulse, stop, rtol=1e-3)
+    np.testing.assert_allclose(st.metrics.knee_units_impulse, units, rtol=1e-3)
     share = float(cost.knee_stop_share(st.metrics))
     report = gait.knee_mechanics(tr)["stop_share_stance"]
     assert 0.2 < report < 0.4 and abs(share - report) < 0.04, (share, report)
