@@ -13,7 +13,7 @@ import pytest
 from sequences import visits
 
 from walkopt import config
-from walkopt.model import control, params, sim
+from walkopt.model import control, cost, params, sim
 from walkopt.walking import settings
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -48,6 +48,32 @@ def test_event_sequence_per_cycle_follows_the_paper(run: str):
         assert knee[: 4 * cycles] == [2, 3, 4, 1] * cycles, (leg, knee)
         assert ankle[: 3 * cycles] == [3, 1, 2] * cycles, (leg, ankle)
     assert int(st.metrics.steps) >= 8
+    np.testing.assert_allclose(
+        float(cost.knee_peak_pct(st.metrics)),
+        _knee_peak_pct(events, np.asarray(out.qpos), s.cfg.dt),
+        atol=0.2,
+    )
+
+
+def _knee_peak_pct(events: np.ndarray, qpos: np.ndarray, dt: float) -> float:
+    """The stance knee flexion peak's mean timing (% of the cycle) by its definition
+    (`sim.knee_peak`), from a trace sampled every step: per leg, from its second counted heel
+    strike on, the first largest knee flexion within 40 % of the stride before, over the stride
+    that follows."""
+    hs, knee = events[:, :, control.EVENTS.index("HS")], qpos[:, 3:].reshape(-1, 2, 3)[:, :, 1]
+    strikes, last = ([], []), 0
+    for i in range(len(hs)):
+        counted = [leg for leg in (0, 1) if hs[i, leg] and leg != last]
+        for leg in counted:
+            strikes[leg].append(i)
+        last = counted[0] if counted else last
+    pcts = []
+    for leg in (0, 1):
+        s = strikes[leg]
+        for before, start, end in zip(s, s[1:], s[2:]):
+            window = knee[start : start + int(np.floor(0.4 * (start - before) + 1e-6)) + 1, leg]
+            pcts.append(100.0 * np.argmax(window) / (end - start))
+    return float(np.mean(pcts))
 
 
 @pytest.mark.slow

@@ -1,13 +1,15 @@
 """The walking objective: early termination by compaction changes nothing but the cost of compute;
 the cost is eq. 6 for a walker that falls and eq. 8 for one that completes its gait cycles."""
 
+from types import SimpleNamespace
+
 import jax
 import numpy as np
 import pytest
 
 from walkopt import config
 from walkopt.model import cost, ledger, params, sim
-from walkopt.model.state import Metrics
+from walkopt.model.state import KneePeak, Metrics
 from walkopt.walking import batch, objective
 
 
@@ -53,7 +55,8 @@ def _metrics(**kw) -> Metrics:
     }  # fmt: skip
     base.update(kw)
     books = ledger.init(np.float32(0.0), np.zeros((2, 3), np.float32), np.zeros((2, 6), np.float32))
-    return Metrics(**{k: np.asarray(v) for k, v in base.items()}, ledger=books)
+    peak = base.pop("knee_peak", KneePeak(*np.zeros((4, 2)), np.float32(0.0), np.int32(0)))
+    return Metrics(**{k: np.asarray(v) for k, v in base.items()}, knee_peak=peak, ledger=books)
 
 
 def test_cost_is_eq6_for_a_fall_and_eq8_for_a_walker():
@@ -126,6 +129,30 @@ def test_the_knee_stop_share_and_its_band():
     fell = _metrics(distance=2.5, steps=4, cycles=2, fallen=True, fall_time=3.1)
     fell = fell.replace(knee_stop_impulse=np.asarray(5.0))
     assert float(cost.cost(fell, mass, knee)) == pytest.approx(10.0 / 6.5)
+
+
+def test_the_stance_knee_peaks_timing_by_hand():
+    """`sim.knee_peak` over hand-made samples of one leg (the other never strikes): strikes at 0,
+    1 and 2 s; the first cycle is not counted (no stride before it), the second's peak, 30 deg at
+    1.15 s, is 15 % of its 1 s stride; a deeper flexion at 1.5 s lies beyond the window (40 % of
+    the 1 s stride before) and is not the peak. `cost.knee_peak_pct` is 0 before a counted cycle."""
+    dt, knee = 0.01, np.zeros(301)
+    t = dt * np.arange(301)
+    knee[10], knee[115], knee[150] = 0.6, np.radians(30.0), 0.9  # rad
+    nan = np.full(2, np.nan, np.float32)
+    k = KneePeak(nan, nan, np.full(2, -np.inf, np.float32), np.zeros(2), np.float32(0), np.int32(0))
+    walker = _metrics(done=True)
+    for i in range(301):
+        qpos = np.zeros(9, np.float32)
+        qpos[4] = knee[i]
+        s0 = SimpleNamespace(data=SimpleNamespace(time=np.float32(t[i]), qpos=qpos))
+        strike = np.array([i in (0, 100, 200), False])
+        k = sim.knee_peak(k, strike, s0)
+        if i == 150:
+            assert float(cost.knee_peak_pct(walker.replace(knee_peak=k))) == 0.0
+    assert int(k.count) == 1
+    np.testing.assert_allclose(float(k.pct_sum), 15.0, rtol=1e-4)
+    np.testing.assert_allclose(float(cost.knee_peak_pct(walker.replace(knee_peak=k))), 15.0, 1e-4)
 
 
 def test_config_speed_band_reaches_the_rollout_cost():

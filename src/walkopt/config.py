@@ -203,11 +203,11 @@ class Refine(_Section):
 
 
 Descriptor = Literal[
-    "speed_m_s", "step_length_m", "knee_stop_share", "coordinate_0", "coordinate_1"
+    "speed_m_s", "step_length_m", "knee_stop_share", "knee_peak_pct", "coordinate_0", "coordinate_1"
 ]
-WALKING_DESCRIPTORS = ("speed_m_s", "step_length_m", "knee_stop_share")
-"""A rollout's distance over its time and over its steps, and its stance knee's stop share:
-defined for fallers too."""
+WALKING_DESCRIPTORS = ("speed_m_s", "step_length_m", "knee_stop_share", "knee_peak_pct")
+"""A rollout's distance over its time and over its steps, its stance knee's stop share, and when
+its stance knee flexion peaks: defined for fallers too."""
 
 
 class Discovery(_Section):
@@ -221,6 +221,9 @@ class Discovery(_Section):
     """`speed_m_s` (distance / time) and `step_length_m` (distance / steps) of the scored
     rollout; `knee_stop_share`, the hyperextension stop's share of its stance knee's absolute
     moment impulse, stop / (stop + knee units), 0 without either (`model.cost.knee_stop_share`);
+    `knee_peak_pct`, when the stance knee flexion peaks, % of the gait cycle after heel strike
+    within its first 40 %, the mean over the cycles of both legs but each leg's first (0
+    without one; `model.cost.knee_peak_pct`);
     `coordinate_0`, `coordinate_1` (the first two of the normalized box) for the test problems."""
     lower: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] = (0.2, 0.2)
     upper: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] = (1.8, 1.0)

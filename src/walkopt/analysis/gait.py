@@ -33,7 +33,16 @@ from walkopt import files
 from walkopt.model.clutch import ARMS
 from walkopt.model.reference import N_POINTS, PCT, Curve, cgm_moments, perry_emg, winter_angles
 from walkopt.model.trace import TraceError
-from walkopt.model.vocab import CLUTCHES, EVENTS, GRAVITY, JOINTS, LEGS, MUSCLES, UNITS
+from walkopt.model.vocab import (
+    CLUTCHES,
+    EVENTS,
+    GRAVITY,
+    JOINTS,
+    LEGS,
+    MUSCLES,
+    STANCE_PEAK_WINDOW,
+    UNITS,
+)
 
 HS = EVENTS.index("HS")
 
@@ -260,7 +269,6 @@ def human_joint_curves() -> dict[str, dict[str, Curve]]:
 
 KNEE_UNITS = ("KHA", "KHP", "KEX", "KFL", "AKP")  # the clutch units that span the knee
 KNEE_PARTS = (*KNEE_UNITS, "stop")  # what carries the knee's moment
-STANCE_PEAK_WINDOW = 40  # % of the cycle in which the stance (loading) knee flexion peak is sought
 
 
 def knee_moments(trace: Trace) -> dict[str, np.ndarray]:

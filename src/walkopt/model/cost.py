@@ -76,6 +76,13 @@ def knee_stop_share(m: Metrics) -> jnp.ndarray:
     return jnp.where(total > 0.0, m.knee_stop_impulse / jnp.where(total > 0.0, total, 1.0), 0.0)
 
 
+def knee_peak_pct(m: Metrics) -> jnp.ndarray:
+    """The stance knee flexion peak's mean time after heel strike, % of the gait cycle, over the
+    counted cycles of both legs (`sim.knee_peak`); 0 without one."""
+    k = m.knee_peak
+    return jnp.where(k.count > 0, k.pct_sum / jnp.maximum(k.count, 1), 0.0)
+
+
 def band_penalty(value: jnp.ndarray, band: Band) -> jnp.ndarray:
     """w * (max(lo - x, 0) + max(x - hi, 0)), dimensionless like c_mt."""
     return band.weight * (jnp.maximum(band.low - value, 0.0) + jnp.maximum(value - band.high, 0.0))

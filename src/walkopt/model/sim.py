@@ -40,7 +40,8 @@ from walkopt.model import (
 )
 from walkopt.model.body import mjx
 from walkopt.model.params import Params
-from walkopt.model.state import SimConfig, Simulator, State
+from walkopt.model.state import KneePeak, SimConfig, Simulator, State
+from walkopt.model.vocab import STANCE_PEAK_WINDOW
 
 FALL_HIP_FRACTION = 0.6  # fall: hip below this fraction of the standing hip height
 FALL_PITCH = 1.0  # rad, fall: |HAT pitch| beyond ~57 deg
@@ -349,6 +350,7 @@ def account(sim: Simulator, x: Step) -> Step:
         work_limits=work_lim,
         knee_stop_impulse=m.knee_stop_impulse + dt * stop,
         knee_units_impulse=m.knee_units_impulse + dt * units,
+        knee_peak=knee_peak(m.knee_peak, jnp.stack([step_r, step_l]), s),
         ledger=ledger.post(m.ledger, x.flows, *x.energy),
         fallen=fell & ~done,
         done=done,
@@ -367,6 +369,28 @@ def _knee_impulses(x: Step) -> tuple[jnp.ndarray, jnp.ndarray]:
     units = jnp.sum(jnp.abs(x.a.f_cl * clutch.ARMS[:, 1]), axis=-1)  # ADF's knee arm is 0
     stop = jnp.abs(x.a.limit[:, 1])
     return jnp.sum(jnp.where(stance, stop, 0.0)), jnp.sum(jnp.where(stance, units, 0.0))
+
+
+def knee_peak(k: KneePeak, strike: jnp.ndarray, s0: State) -> KneePeak:
+    """The stance knee flexion peak's timing after a step from the state `s0` (its time t and knee
+    angles, a trace sample) with counted heel strikes `strike` [2]. Within the first
+    `STANCE_PEAK_WINDOW` % of a leg's last stride after its strike, the largest knee flexion is the
+    cycle's peak; at the leg's next strike the peak's time after the strike, in % of the stride
+    that ends, is counted. A leg's first cycle (no stride before it to size the window) is not
+    counted, nor the start."""
+    t, knee = s0.data.time, s0.data.qpos[3:].reshape(2, 3)[:, 1]
+    higher = (t - k.strike <= STANCE_PEAK_WINDOW / 100.0 * k.stride) & (knee > k.angle)
+    stride = t - k.strike
+    counted = strike & jnp.isfinite(k.stride) & jnp.isfinite(stride)
+    pct = 100.0 * (k.time - k.strike) / jnp.where(counted, stride, 1.0)
+    return KneePeak(
+        strike=jnp.where(strike, t, k.strike),
+        stride=jnp.where(strike, stride, k.stride),
+        angle=jnp.where(strike | higher, knee, k.angle),
+        time=jnp.where(strike | higher, t, k.time),
+        pct_sum=k.pct_sum + jnp.sum(jnp.where(counted, pct, 0.0)),
+        count=k.count + jnp.sum(counted).astype(k.count.dtype),
+    )
 
 
 def _leg_grf(grf: jnp.ndarray) -> jnp.ndarray:

@@ -16,7 +16,7 @@ from walkopt.model import clutch, contact, control, kinematics, ledger, muscle, 
 from walkopt.model.body import mjx
 from walkopt.model.kinematics import Geometry
 from walkopt.model.params import Params
-from walkopt.model.state import Metrics, Simulator, State
+from walkopt.model.state import KneePeak, Metrics, Simulator, State
 
 START_SPEED = 1.27  # m/s, initial forward speed (paper: the human participant's COM speed)
 START_STRIDE_S = 1.22  # s, stride time used to turn Winter's % cycle derivatives into rad/s
@@ -176,6 +176,14 @@ def _start_metrics(
         work_limits=zero,
         knee_stop_impulse=zero,
         knee_units_impulse=zero,
+        knee_peak=KneePeak(
+            strike=jnp.full(2, jnp.nan, zero.dtype),
+            stride=jnp.full(2, jnp.nan, zero.dtype),
+            angle=jnp.full(2, -jnp.inf, zero.dtype),
+            time=jnp.zeros(2, zero.dtype),
+            pct_sum=zero,
+            count=jnp.int32(0),
+        ),
         ledger=ledger.init(
             ledger.body_energy(d.qvel, mjx.full_m(sim.mx, d), sim.total_mass, d.subtree_com[1, 2]),
             muscle.tendon_energy(c, l_ce, q),

@@ -54,6 +54,19 @@ class Simulator:
 
 
 @struct.dataclass
+class KneePeak:
+    """The stance knee's flexion peak per leg [2] in the cycle under way, and its timing summed
+    over the completed cycles (`sim.knee_peak`)."""
+
+    strike: jnp.ndarray  # s, the leg's last counted heel strike (NaN before its first)
+    stride: jnp.ndarray  # s, its last stride, strike to strike (NaN before its second strike)
+    angle: jnp.ndarray  # rad, the largest knee flexion since the strike, within the window
+    time: jnp.ndarray  # s, when it came
+    pct_sum: jnp.ndarray  # % of the cycle after heel strike, summed over the counted cycles
+    count: jnp.ndarray  # the counted cycles, both legs
+
+
+@struct.dataclass
 class Metrics:
     """Per-walker bookkeeping; frozen once the walker falls or completes its gait cycles."""
 
@@ -67,6 +80,7 @@ class Metrics:
     work_limits: jnp.ndarray  # J, absolute work of the soft joint limits (passive structure)
     knee_stop_impulse: jnp.ndarray  # N·m·s, integral of |knee stop torque| over stance, both legs
     knee_units_impulse: jnp.ndarray  # N·m·s, the same of sum |knee unit torque| (the knee clutches)
+    knee_peak: KneePeak  # the stance knee flexion peak's timing
     ledger: ledger.Ledger  # the energy books (model/ledger.py)
     fallen: jnp.ndarray  # bool
     done: jnp.ndarray  # bool, completed the gait cycles

@@ -37,6 +37,7 @@ def metrics(
         "knee_stop_impulse_Nms": m.knee_stop_impulse,
         "knee_units_impulse_Nms": m.knee_units_impulse,
         "knee_stop_share": cost_mod.knee_stop_share(m),
+        "knee_peak_pct": cost_mod.knee_peak_pct(m),
         **{f"{ENERGY}{k}": v for k, v in ledger.summary(m.ledger).items()},
     }
 
