@@ -48,32 +48,35 @@ def test_event_sequence_per_cycle_follows_the_paper(run: str):
         assert knee[: 4 * cycles] == [2, 3, 4, 1] * cycles, (leg, knee)
         assert ankle[: 3 * cycles] == [3, 1, 2] * cycles, (leg, ankle)
     assert int(st.metrics.steps) >= 8
-    np.testing.assert_allclose(
-        float(cost.knee_peak_pct(st.metrics)),
-        _knee_peak_pct(events, np.asarray(out.qpos), s.cfg.dt),
-        atol=0.2,
-    )
+    q = np.asarray(out.qpos)[:, 3:].reshape(-1, 2, 3)
+    knee = _cycle_peaks(events, q[:, :, 1], sim.KNEE_PEAK_WINDOW)
+    hip = _cycle_peaks(events, q[:, :, 0], sim.HIP_SWING_WINDOW)
+    np.testing.assert_allclose(float(cost.knee_peak_pct(st.metrics)), knee[:, 1].mean(), atol=0.2)
+    swing = float(cost.hip_swing_peak_deg(st.metrics))
+    np.testing.assert_allclose(swing, np.degrees(hip[:, 0]).mean(), atol=0.05)
 
 
-def _knee_peak_pct(events: np.ndarray, qpos: np.ndarray, dt: float) -> float:
-    """The stance knee flexion peak's mean timing (% of the cycle) by its definition
-    (`sim.knee_peak`), from a trace sampled every step: per leg, from its second counted heel
-    strike on, the first largest knee flexion within 40 % of the stride before, over the stride
-    that follows."""
-    hs, knee = events[:, :, control.EVENTS.index("HS")], qpos[:, 3:].reshape(-1, 2, 3)[:, :, 1]
+def _cycle_peaks(events: np.ndarray, angle: np.ndarray, window: tuple[float, float]) -> np.ndarray:
+    """Each counted cycle's peak (rad) and its time (% of the cycle) [n, 2] by the definition of
+    `sim.cycle_peak`, from a trace sampled every step: per leg, from its second counted heel
+    strike on, the first largest angle within the window (fractions of the stride before), over
+    the stride that follows."""
+    hs = events[:, :, control.EVENTS.index("HS")]
     strikes, last = ([], []), 0
     for i in range(len(hs)):
         counted = [leg for leg in (0, 1) if hs[i, leg] and leg != last]
         for leg in counted:
             strikes[leg].append(i)
         last = counted[0] if counted else last
-    pcts = []
+    out = []
     for leg in (0, 1):
         s = strikes[leg]
         for before, start, end in zip(s, s[1:], s[2:]):
-            window = knee[start : start + int(np.floor(0.4 * (start - before) + 1e-6)) + 1, leg]
-            pcts.append(100.0 * np.argmax(window) / (end - start))
-    return float(np.mean(pcts))
+            lo = start + int(np.ceil(window[0] * (start - before) - 1e-6))
+            hi = min(start + int(np.floor(window[1] * (start - before) + 1e-6)), end - 1)
+            i = lo + int(np.argmax(angle[lo : hi + 1, leg]))
+            out.append((angle[i, leg], 100.0 * (i - start) / (end - start)))
+    return np.array(out)
 
 
 @pytest.mark.slow
@@ -84,7 +87,9 @@ def test_the_rollouts_stance_knee_impulses_are_its_traces():
     samples of both legs, up to float32 rounding (1e-4 found); their stop share is the report's
     (`knee_mechanics`: leg 0 over the steady cycles 2-12) within 0.04. What the report leaves out
     is the start: the first stance from the human posture rests more on the stop (the whole
-    rollout's share is within 0.04 of the steady cycles')."""
+    rollout's share is within 0.04 of the steady cycles'). The rollout's cycle peaks (the stance
+    knee's timing, the swing hip's flexion: means of each cycle's peak) are the report's (the peak
+    of the steady cycles' mean curve, right leg) within 2 % of the cycle and 1.5 deg."""
     from walkopt.analysis import gait
     from walkopt.model import cost
     from walkopt.walking import objective
@@ -106,3 +111,7 @@ def test_the_rollouts_stance_knee_impulses_are_its_traces():
     share = float(cost.knee_stop_share(st.metrics))
     report = gait.knee_mechanics(tr)["stop_share_stance"]
     assert 0.2 < report < 0.4 and abs(share - report) < 0.04, (share, report)
+    knee = gait.knee_mechanics(tr)["stance_flexion_peak_pct"]
+    hip = gait.hip_mechanics(gait.joint_curves(tr)["angle_deg"][0][:, 0])["swing_flexion_peak_deg"]
+    assert abs(float(cost.knee_peak_pct(st.metrics)) - knee) < 2.0, knee
+    assert abs(float(cost.hip_swing_peak_deg(st.metrics)) - hip) < 1.5, hip

@@ -1,15 +1,13 @@
 """The walking objective: early termination by compaction changes nothing but the cost of compute;
 the cost is eq. 6 for a walker that falls and eq. 8 for one that completes its gait cycles."""
 
-from types import SimpleNamespace
-
 import jax
 import numpy as np
 import pytest
 
 from walkopt import config
 from walkopt.model import cost, ledger, params, sim
-from walkopt.model.state import KneePeak, Metrics
+from walkopt.model.state import CyclePeak, Metrics
 from walkopt.walking import batch, objective
 
 
@@ -55,8 +53,9 @@ def _metrics(**kw) -> Metrics:
     }  # fmt: skip
     base.update(kw)
     books = ledger.init(np.float32(0.0), np.zeros((2, 3), np.float32), np.zeros((2, 6), np.float32))
-    peak = base.pop("knee_peak", KneePeak(*np.zeros((4, 2)), np.float32(0.0), np.int32(0)))
-    return Metrics(**{k: np.asarray(v) for k, v in base.items()}, knee_peak=peak, ledger=books)
+    none = CyclePeak(*np.zeros((4, 2)), *np.zeros(2, np.float32), np.int32(0))
+    peaks = {k: base.pop(k, none) for k in ("knee_peak", "hip_swing")}
+    return Metrics(**{k: np.asarray(v) for k, v in base.items()}, **peaks, ledger=books)
 
 
 def test_cost_is_eq6_for_a_fall_and_eq8_for_a_walker():
@@ -131,28 +130,34 @@ def test_the_knee_stop_share_and_its_band():
     assert float(cost.cost(fell, mass, knee)) == pytest.approx(10.0 / 6.5)
 
 
-def test_the_stance_knee_peaks_timing_by_hand():
-    """`sim.knee_peak` over hand-made samples of one leg (the other never strikes): strikes at 0,
-    1 and 2 s; the first cycle is not counted (no stride before it), the second's peak, 30 deg at
-    1.15 s, is 15 % of its 1 s stride; a deeper flexion at 1.5 s lies beyond the window (40 % of
-    the 1 s stride before) and is not the peak. `cost.knee_peak_pct` is 0 before a counted cycle."""
-    dt, knee = 0.01, np.zeros(301)
-    t = dt * np.arange(301)
-    knee[10], knee[115], knee[150] = 0.6, np.radians(30.0), 0.9  # rad
+def test_a_cycle_peak_by_hand():
+    """`sim.cycle_peak` over hand-made samples of one leg (the other never strikes): strikes at 0,
+    1 and 2 s. The first cycle is not counted (no stride before it). In the second, with the
+    knee's window (the first 40 % of the 1 s stride before), the peak is 30 deg at 1.15 s: 15 %
+    of its 1 s stride; a deeper angle at 1.5 s lies beyond it. With the swing hip's window (after
+    60 %) the peak is that at 1.8 s, 25 deg at 80 %, and not the deeper one at 1.5 s.
+    `cost.knee_peak_pct` and `hip_swing_peak_deg` are 0 before a counted cycle."""
+    t, angle = 0.01 * np.arange(301), np.zeros(301)
+    angle[10], angle[115], angle[150], angle[180] = 0.9, np.radians(30.0), 0.9, np.radians(25.0)
     nan = np.full(2, np.nan, np.float32)
-    k = KneePeak(nan, nan, np.full(2, -np.inf, np.float32), np.zeros(2), np.float32(0), np.int32(0))
+    start = CyclePeak(
+        nan, nan, nan - np.inf, np.zeros(2), np.float32(0), np.float32(0), np.int32(0)
+    )
+    knee, hip = start, start
     walker = _metrics(done=True)
     for i in range(301):
-        qpos = np.zeros(9, np.float32)
-        qpos[4] = knee[i]
-        s0 = SimpleNamespace(data=SimpleNamespace(time=np.float32(t[i]), qpos=qpos))
         strike = np.array([i in (0, 100, 200), False])
-        k = sim.knee_peak(k, strike, s0)
-        if i == 150:
-            assert float(cost.knee_peak_pct(walker.replace(knee_peak=k))) == 0.0
-    assert int(k.count) == 1
-    np.testing.assert_allclose(float(k.pct_sum), 15.0, rtol=1e-4)
-    np.testing.assert_allclose(float(cost.knee_peak_pct(walker.replace(knee_peak=k))), 15.0, 1e-4)
+        sample = np.array([angle[i], 0.0], np.float32)
+        knee = sim.cycle_peak(knee, strike, sample, np.float32(t[i]), sim.KNEE_PEAK_WINDOW)
+        hip = sim.cycle_peak(hip, strike, sample, np.float32(t[i]), sim.HIP_SWING_WINDOW)
+        if i == 199:
+            walker = walker.replace(knee_peak=knee, hip_swing=hip)
+            assert float(cost.knee_peak_pct(walker)) == float(cost.hip_swing_peak_deg(walker)) == 0
+    assert int(knee.count) == int(hip.count) == 1
+    walker = walker.replace(knee_peak=knee, hip_swing=hip)
+    np.testing.assert_allclose(float(cost.knee_peak_pct(walker)), 15.0, rtol=1e-4)
+    np.testing.assert_allclose(float(hip.pct_sum), 80.0, rtol=1e-4)
+    np.testing.assert_allclose(float(cost.hip_swing_peak_deg(walker)), 25.0, rtol=1e-4)
 
 
 def test_config_speed_band_reaches_the_rollout_cost():

@@ -202,12 +202,16 @@ class Refine(_Section):
     events in time (`walkopt.model.timing`); the rollouts are unchanged."""
 
 
-Descriptor = Literal[
-    "speed_m_s", "step_length_m", "knee_stop_share", "knee_peak_pct", "coordinate_0", "coordinate_1"
-]
-WALKING_DESCRIPTORS = ("speed_m_s", "step_length_m", "knee_stop_share", "knee_peak_pct")
-"""A rollout's distance over its time and over its steps, its stance knee's stop share, and when
-its stance knee flexion peaks: defined for fallers too."""
+WALKING_DESCRIPTORS = (
+    "speed_m_s",
+    "step_length_m",
+    "knee_stop_share",
+    "knee_peak_pct",
+    "hip_swing_peak_deg",
+)
+"""A rollout's distance over its time and over its steps, its stance knee's stop share, when its
+stance knee flexion peaks, and its swing hip flexion peak: defined for fallers too."""
+Descriptor = Literal[(*WALKING_DESCRIPTORS, "coordinate_0", "coordinate_1")]
 
 
 class Discovery(_Section):
@@ -223,7 +227,8 @@ class Discovery(_Section):
     moment impulse, stop / (stop + knee units), 0 without either (`model.cost.knee_stop_share`);
     `knee_peak_pct`, when the stance knee flexion peaks, % of the gait cycle after heel strike
     within its first 40 %, the mean over the cycles of both legs but each leg's first (0
-    without one; `model.cost.knee_peak_pct`);
+    without one; `model.cost.knee_peak_pct`); `hip_swing_peak_deg`, the swing hip flexion peak
+    (deg, after 60 % of the cycle), the same mean (`model.cost.hip_swing_peak_deg`);
     `coordinate_0`, `coordinate_1` (the first two of the normalized box) for the test problems."""
     lower: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] = (0.2, 0.2)
     upper: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] = (1.8, 1.0)

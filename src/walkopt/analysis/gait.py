@@ -41,6 +41,7 @@ from walkopt.model.vocab import (
     LEGS,
     MUSCLES,
     STANCE_PEAK_WINDOW,
+    SWING_FROM,
     UNITS,
 )
 
@@ -298,9 +299,6 @@ def knee_mechanics(trace: Trace, leg: int = 0, skip: int = 2, n: int = 10) -> di
         "stance_flexion_peak_deg": float(knee.max()),
         "stance_flexion_peak_pct": float(PCT[np.argmax(knee)]),
     }
-
-
-SWING_FROM = 60  # % of the cycle after which the swing hip flexion peak is sought (human TO ~60 %)
 
 
 def hip_mechanics(curve: np.ndarray) -> dict[str, float]:

@@ -78,9 +78,16 @@ def knee_stop_share(m: Metrics) -> jnp.ndarray:
 
 def knee_peak_pct(m: Metrics) -> jnp.ndarray:
     """The stance knee flexion peak's mean time after heel strike, % of the gait cycle, over the
-    counted cycles of both legs (`sim.knee_peak`); 0 without one."""
+    counted cycles of both legs (`sim.cycle_peak`); 0 without one."""
     k = m.knee_peak
     return jnp.where(k.count > 0, k.pct_sum / jnp.maximum(k.count, 1), 0.0)
+
+
+def hip_swing_peak_deg(m: Metrics) -> jnp.ndarray:
+    """The swing hip flexion peak's mean (deg, Winter's signs) over the counted cycles of both
+    legs (`sim.cycle_peak`); 0 without one."""
+    k = m.hip_swing
+    return jnp.where(k.count > 0, jnp.degrees(k.value_sum) / jnp.maximum(k.count, 1), 0.0)
 
 
 def band_penalty(value: jnp.ndarray, band: Band) -> jnp.ndarray:

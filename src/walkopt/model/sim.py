@@ -40,8 +40,8 @@ from walkopt.model import (
 )
 from walkopt.model.body import mjx
 from walkopt.model.params import Params
-from walkopt.model.state import KneePeak, SimConfig, Simulator, State
-from walkopt.model.vocab import STANCE_PEAK_WINDOW
+from walkopt.model.state import CyclePeak, SimConfig, Simulator, State
+from walkopt.model.vocab import STANCE_PEAK_WINDOW, SWING_FROM
 
 FALL_HIP_FRACTION = 0.6  # fall: hip below this fraction of the standing hip height
 FALL_PITCH = 1.0  # rad, fall: |HAT pitch| beyond ~57 deg
@@ -323,6 +323,7 @@ def account(sim: Simulator, x: Step) -> Step:
     step_l = hs[1] & (m.last_leg == 0)
     steps = m.steps + step_r.astype(m.steps.dtype) + step_l.astype(m.steps.dtype)
     cycles = m.cycles + step_r.astype(m.cycles.dtype)
+    strike, q0 = jnp.stack([step_r, step_l]), s.data.qpos[3:].reshape(2, 3)
     last_leg = jnp.where(step_r, 0, jnp.where(step_l, 1, m.last_leg))
     work_ce = m.work_ce + jnp.sum(x.flows.ce_pos)
     work_pd = m.work_ankle_pd + dt * jnp.sum(jnp.maximum(a.ankle_pd * k.qd[:, 2], 0.0))
@@ -350,7 +351,8 @@ def account(sim: Simulator, x: Step) -> Step:
         work_limits=work_lim,
         knee_stop_impulse=m.knee_stop_impulse + dt * stop,
         knee_units_impulse=m.knee_units_impulse + dt * units,
-        knee_peak=knee_peak(m.knee_peak, jnp.stack([step_r, step_l]), s),
+        knee_peak=cycle_peak(m.knee_peak, strike, q0[:, 1], s.data.time, KNEE_PEAK_WINDOW),
+        hip_swing=cycle_peak(m.hip_swing, strike, q0[:, 0], s.data.time, HIP_SWING_WINDOW),
         ledger=ledger.post(m.ledger, x.flows, *x.energy),
         fallen=fell & ~done,
         done=done,
@@ -371,23 +373,34 @@ def _knee_impulses(x: Step) -> tuple[jnp.ndarray, jnp.ndarray]:
     return jnp.sum(jnp.where(stance, stop, 0.0)), jnp.sum(jnp.where(stance, units, 0.0))
 
 
-def knee_peak(k: KneePeak, strike: jnp.ndarray, s0: State) -> KneePeak:
-    """The stance knee flexion peak's timing after a step from the state `s0` (its time t and knee
-    angles, a trace sample) with counted heel strikes `strike` [2]. Within the first
-    `STANCE_PEAK_WINDOW` % of a leg's last stride after its strike, the largest knee flexion is the
-    cycle's peak; at the leg's next strike the peak's time after the strike, in % of the stride
-    that ends, is counted. A leg's first cycle (no stride before it to size the window) is not
-    counted, nor the start."""
-    t, knee = s0.data.time, s0.data.qpos[3:].reshape(2, 3)[:, 1]
-    higher = (t - k.strike <= STANCE_PEAK_WINDOW / 100.0 * k.stride) & (knee > k.angle)
-    stride = t - k.strike
-    counted = strike & jnp.isfinite(k.stride) & jnp.isfinite(stride)
-    pct = 100.0 * (k.time - k.strike) / jnp.where(counted, stride, 1.0)
-    return KneePeak(
+KNEE_PEAK_WINDOW = (0.0, STANCE_PEAK_WINDOW / 100.0)  # of the stride, the stance knee's peak
+HIP_SWING_WINDOW = (SWING_FROM / 100.0, 1.0)  # of the stride, the swing hip's flexion peak
+
+
+def cycle_peak(
+    k: CyclePeak,
+    strike: jnp.ndarray,
+    angle: jnp.ndarray,
+    t: jnp.ndarray,
+    window: tuple[float, float],
+) -> CyclePeak:
+    """A joint angle's cycle peak after the sample `angle` [2] (rad) at time t (the step's start,
+    a trace sample) with counted heel strikes `strike` [2]. Within `window` (fractions of the
+    leg's last stride after its strike) the largest angle is the cycle's peak; at the leg's next
+    strike its value and its time after the strike, in % of the stride that ends, are counted. A
+    leg's first cycle (no stride before it to size the window) is not counted, nor the start."""
+    since = t - k.strike
+    inside = (since >= window[0] * k.stride) & (since <= window[1] * k.stride)
+    higher = inside & (angle > k.angle)
+    counted = strike & jnp.isfinite(k.stride) & jnp.isfinite(since) & jnp.isfinite(k.angle)
+    pct = 100.0 * (k.time - k.strike) / jnp.where(counted, since, 1.0)
+    first = angle if window[0] == 0.0 else jnp.full_like(angle, -jnp.inf)  # the strike's sample
+    return CyclePeak(
         strike=jnp.where(strike, t, k.strike),
-        stride=jnp.where(strike, stride, k.stride),
-        angle=jnp.where(strike | higher, knee, k.angle),
+        stride=jnp.where(strike, since, k.stride),
+        angle=jnp.where(strike, first, jnp.where(higher, angle, k.angle)),
         time=jnp.where(strike | higher, t, k.time),
+        value_sum=k.value_sum + jnp.sum(jnp.where(counted, k.angle, 0.0)),
         pct_sum=k.pct_sum + jnp.sum(jnp.where(counted, pct, 0.0)),
         count=k.count + jnp.sum(counted).astype(k.count.dtype),
     )

@@ -16,7 +16,7 @@ from walkopt.model import clutch, contact, control, kinematics, ledger, muscle, 
 from walkopt.model.body import mjx
 from walkopt.model.kinematics import Geometry
 from walkopt.model.params import Params
-from walkopt.model.state import KneePeak, Metrics, Simulator, State
+from walkopt.model.state import CyclePeak, Metrics, Simulator, State
 
 START_SPEED = 1.27  # m/s, initial forward speed (paper: the human participant's COM speed)
 START_STRIDE_S = 1.22  # s, stride time used to turn Winter's % cycle derivatives into rad/s
@@ -176,14 +176,8 @@ def _start_metrics(
         work_limits=zero,
         knee_stop_impulse=zero,
         knee_units_impulse=zero,
-        knee_peak=KneePeak(
-            strike=jnp.full(2, jnp.nan, zero.dtype),
-            stride=jnp.full(2, jnp.nan, zero.dtype),
-            angle=jnp.full(2, -jnp.inf, zero.dtype),
-            time=jnp.zeros(2, zero.dtype),
-            pct_sum=zero,
-            count=jnp.int32(0),
-        ),
+        knee_peak=_start_peak(zero),
+        hip_swing=_start_peak(zero),
         ledger=ledger.init(
             ledger.body_energy(d.qvel, mjx.full_m(sim.mx, d), sim.total_mass, d.subtree_com[1, 2]),
             muscle.tendon_energy(c, l_ce, q),
@@ -194,3 +188,9 @@ def _start_metrics(
         fall_time=zero + jnp.inf,
         finish_time=zero + jnp.inf,
     )
+
+
+def _start_peak(zero: jnp.ndarray) -> CyclePeak:
+    """A cycle peak before any heel strike: nothing counted (the start is half a cycle)."""
+    nan = jnp.full(2, jnp.nan, zero.dtype)
+    return CyclePeak(nan, nan, nan - jnp.inf, jnp.zeros(2, zero.dtype), zero, zero, jnp.int32(0))

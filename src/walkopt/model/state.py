@@ -54,15 +54,16 @@ class Simulator:
 
 
 @struct.dataclass
-class KneePeak:
-    """The stance knee's flexion peak per leg [2] in the cycle under way, and its timing summed
-    over the completed cycles (`sim.knee_peak`)."""
+class CyclePeak:
+    """A joint angle's peak per leg [2] within a window of the gait cycle under way, and its value
+    and timing summed over the counted cycles (`sim.cycle_peak`)."""
 
     strike: jnp.ndarray  # s, the leg's last counted heel strike (NaN before its first)
     stride: jnp.ndarray  # s, its last stride, strike to strike (NaN before its second strike)
-    angle: jnp.ndarray  # rad, the largest knee flexion since the strike, within the window
+    angle: jnp.ndarray  # rad, the largest angle since the strike within the window (-inf: none)
     time: jnp.ndarray  # s, when it came
-    pct_sum: jnp.ndarray  # % of the cycle after heel strike, summed over the counted cycles
+    value_sum: jnp.ndarray  # rad, the peaks summed over the counted cycles, both legs
+    pct_sum: jnp.ndarray  # % of the cycle after heel strike, their timing summed
     count: jnp.ndarray  # the counted cycles, both legs
 
 
@@ -80,7 +81,8 @@ class Metrics:
     work_limits: jnp.ndarray  # J, absolute work of the soft joint limits (passive structure)
     knee_stop_impulse: jnp.ndarray  # N·m·s, integral of |knee stop torque| over stance, both legs
     knee_units_impulse: jnp.ndarray  # N·m·s, the same of sum |knee unit torque| (the knee clutches)
-    knee_peak: KneePeak  # the stance knee flexion peak's timing
+    knee_peak: CyclePeak  # the stance knee flexion peak (first 40 % of the cycle)
+    hip_swing: CyclePeak  # the swing hip flexion peak (after 60 % of the cycle)
     ledger: ledger.Ledger  # the energy books (model/ledger.py)
     fallen: jnp.ndarray  # bool
     done: jnp.ndarray  # bool, completed the gait cycles

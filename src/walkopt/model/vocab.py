@@ -13,9 +13,8 @@ MIN_DT = 1e-5  # s, the smallest time step a config may set
 MAX_DT = 1e-3  # s, the largest (docs/model.md, integration: the time-step sweep)
 DEFAULT_KNEE_STOP_DEG = 5.0  # deg of flexion, the knee's hyperextension stop (Geyer & Herr 2010)
 DEFAULT_STOP_STIFFNESS = 40.0  # N*m/deg, every joint stop's stiffness (docs/model.md, joint limits)
-STANCE_PEAK_WINDOW = (
-    40  # % of the cycle after heel strike in which the stance knee flexion peak is sought
-)
+STANCE_PEAK_WINDOW = 40  # % of the cycle after heel strike: the stance knee flexion peak's window
+SWING_FROM = 60  # % of the cycle after which the swing hip flexion peak is sought (human TO ~60 %)
 
 UNITS = ("HFL", "HEX", "KHA", "KHP", "KEX", "KFL", "AKP", "SOL", "ADF")  # all nine per leg
 MUSCLES = ("SOL", "HFL", "HEX")  # order of the per-leg muscle arrays (activation, ce_power)
