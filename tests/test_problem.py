@@ -2,11 +2,13 @@
 the cost is eq. 6 for a walker that falls and eq. 8 for one that completes its gait cycles."""
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from walkopt import config
 from walkopt.model import cost, ledger, params, sim
+from walkopt.model.start import start_peak
 from walkopt.model.state import CyclePeak, Metrics
 from walkopt.walking import batch, objective
 
@@ -139,11 +141,7 @@ def test_a_cycle_peak_by_hand():
     `cost.knee_peak_pct` and `hip_swing_peak_deg` are 0 before a counted cycle."""
     t, angle = 0.01 * np.arange(301), np.zeros(301)
     angle[10], angle[115], angle[150], angle[180] = 0.9, np.radians(30.0), 0.9, np.radians(25.0)
-    nan = np.full(2, np.nan, np.float32)
-    start = CyclePeak(
-        nan, nan, nan - np.inf, np.zeros(2), np.float32(0), np.float32(0), np.int32(0)
-    )
-    knee, hip = start, start
+    knee = hip = start_peak(jnp.zeros((), jnp.float32))
     walker = _metrics(done=True)
     for i in range(301):
         strike = np.array([i in (0, 100, 200), False])

@@ -392,7 +392,7 @@ def cycle_peak(
     since = t - k.strike
     inside = (since >= window[0] * k.stride) & (since <= window[1] * k.stride)
     higher = inside & (angle > k.angle)
-    counted = strike & jnp.isfinite(k.stride) & jnp.isfinite(since) & jnp.isfinite(k.angle)
+    counted = strike & jnp.isfinite(k.stride) & jnp.isfinite(k.angle)  # a stride: a strike before
     pct = 100.0 * (k.time - k.strike) / jnp.where(counted, since, 1.0)
     first = angle if window[0] == 0.0 else jnp.full_like(angle, -jnp.inf)  # the strike's sample
     return CyclePeak(

@@ -176,8 +176,8 @@ def _start_metrics(
         work_limits=zero,
         knee_stop_impulse=zero,
         knee_units_impulse=zero,
-        knee_peak=_start_peak(zero),
-        hip_swing=_start_peak(zero),
+        knee_peak=start_peak(zero),
+        hip_swing=start_peak(zero),
         ledger=ledger.init(
             ledger.body_energy(d.qvel, mjx.full_m(sim.mx, d), sim.total_mass, d.subtree_com[1, 2]),
             muscle.tendon_energy(c, l_ce, q),
@@ -190,7 +190,7 @@ def _start_metrics(
     )
 
 
-def _start_peak(zero: jnp.ndarray) -> CyclePeak:
+def start_peak(zero: jnp.ndarray) -> CyclePeak:
     """A cycle peak before any heel strike: nothing counted (the start is half a cycle)."""
     nan = jnp.full(2, jnp.nan, zero.dtype)
     return CyclePeak(nan, nan, nan - jnp.inf, jnp.zeros(2, zero.dtype), zero, zero, jnp.int32(0))
