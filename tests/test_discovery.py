@@ -214,6 +214,7 @@ def test_a_run_with_two_maps_hands_the_first_maps_cells_to_the_second(tmp_path):
         ({"descriptors": ["speed_m_s", "speed_m_s"]}, "discovery.descriptors: must differ"),
         ({"descriptors": ["speed", "step_length_m"]}, "discovery.descriptors.0: must be"),
         ({"descriptors": ["speed_m_s", "knee_share"]}, "discovery.descriptors.1: must be"),
+        ({"descriptors": ["k_kx", "knee_peak_pct"]}, "discovery.descriptors.0: must be a gait"),
         ({"bins": [0, 4]}, "discovery.bins: each must be in 1..1000, got 0"),
         ({"bins": [4]}, "discovery.bins"),
         ({"lower": [1.0, 0.2], "upper": [0.5, 1.0]}, "discovery.lower: must be below"),
@@ -244,8 +245,33 @@ def test_the_joint_descriptors_are_the_rollouts_metrics(name: str):
     cfg = parse_config({"stages": [{"name": "map", "kind": "discovery", "discovery": knee}]})
     m.update(distance_m=np.full(4, 12.0), sim_time_s=np.full(4, 10.0))
     m.update(cost=np.full(4, 0.05), walked=np.ones(4, bool))
-    _, desc, _, _ = discovery._score(m, np.zeros((4, 19), np.float32), cfg.stage_configs()[0][1])
+    stage = cfg.stage_configs()[0][1]
+    _, desc, _, _ = discovery._score(m, np.zeros((4, 19), np.float32), stage, make_objective(stage))
     np.testing.assert_allclose(desc, [[1.2, 0.25], [1.2, 0.0], [1.2, 1.0], [1.2, 0.0]], rtol=1e-6)
+
+
+@pytest.mark.parametrize(("hip", "name"), [("paper", "k_kex"), ("reflex", "g_hfl")])
+def test_a_parameter_descriptor_is_its_physical_value(hip: str, name: str):
+    """A map over a parameter of the walking model: the descriptor is the member's physical
+    value, e.g. k_kex in N*m/rad (log-scaled between 10 and 5000: x 0.5 is sqrt(10 * 5000))."""
+    from walkopt.model import declared
+
+    spec = {"descriptors": [name, "knee_peak_pct"], "lower": [10.0, 0.0], "upper": [5000.0, 40.0]}
+    doc = {
+        "control": {"hip": hip},
+        "stages": [{"name": "m", "kind": "discovery", "discovery": spec}],
+    }
+    stage = parse_config(doc).stage_configs()[0][1]
+    objective = make_objective(stage)
+    i = declared.names(hip).index(name)
+    x = np.full((3, objective.dim), 0.5, np.float32)
+    x[:, i] = [0.0, 0.5, 1.0]
+    p = next(p for p in declared.DECLARED if p.name == name)
+    m = {"cost": np.full(3, 0.05), "walked": np.ones(3, bool), "knee_peak_pct": np.full(3, 12.0)}
+    _, desc, _, _ = discovery._score(m, x, stage, objective)
+    middle = np.sqrt(p.lower * p.upper) if p.log else (p.lower + p.upper) / 2
+    np.testing.assert_allclose(desc[:, 0], [p.lower, middle, p.upper], rtol=1e-5)
+    np.testing.assert_allclose(desc[:, 1], 12.0)
 
 
 def test_descriptors_must_fit_the_problem():
@@ -254,6 +280,19 @@ def test_descriptors_must_fit_the_problem():
     knee = {"descriptors": ["coordinate_0", "knee_stop_share"]}
     with pytest.raises(ConfigError, match="do not describe the walking problem"):
         parse_config({"stages": [{"name": "d", "kind": "discovery", "discovery": knee}]})
+    for hip, other in (("paper", "g_hfl"), ("reflex", "kp_t")):  # the other controller's
+        spec = {"descriptors": [other, "knee_stop_share"]}
+        doc = {
+            "control": {"hip": hip},
+            "stages": [{"name": "d", "kind": "discovery", "discovery": spec}],
+        }
+        with pytest.raises(ConfigError, match=f"parameter of control.hip {hip}"):
+            parse_config(doc)
+    with pytest.raises(ConfigError, match="do not describe the sphere problem"):
+        spec = {"descriptors": ["k_kex", "coordinate_1"]}
+        parse_config(
+            {"problem": "sphere", "stages": [{"name": "d", "kind": "discovery", "discovery": spec}]}
+        )
 
 
 MAP = Path(__file__).resolve().parents[1] / "benchmarks" / "results"

@@ -18,6 +18,7 @@ from typing import Annotated, Any, Literal, get_args
 
 import yaml
 from pydantic import (
+    AfterValidator,
     BaseModel,
     BeforeValidator,
     ConfigDict,
@@ -29,6 +30,7 @@ from pydantic import (
 )
 
 from walkopt import files, yaml12
+from walkopt.model import declared
 from walkopt.model.vocab import (
     DEFAULT_DT,
     DEFAULT_HEIGHT,
@@ -211,7 +213,21 @@ WALKING_DESCRIPTORS = (
 )
 """A rollout's distance over its time and over its steps, its stance knee's stop share, when its
 stance knee flexion peaks, and its swing hip flexion peak: defined for fallers too."""
-Descriptor = Literal[(*WALKING_DESCRIPTORS, "coordinate_0", "coordinate_1")]
+TEST_DESCRIPTORS = ("coordinate_0", "coordinate_1")
+PARAMETER_NAMES = tuple(dict.fromkeys(p.name for p in declared.DECLARED))
+
+
+def _descriptor(name: str) -> str:
+    """A descriptor name: a gait measure, a parameter of the walking model, or a coordinate."""
+    if name not in (*WALKING_DESCRIPTORS, *PARAMETER_NAMES, *TEST_DESCRIPTORS):
+        raise ValueError(
+            f"must be a gait measure ({', '.join(WALKING_DESCRIPTORS)}), a parameter name (e.g. "
+            f"k_kex) or {' or '.join(TEST_DESCRIPTORS)}, got {_short(name)}"
+        )
+    return name
+
+
+Descriptor = Annotated[str, AfterValidator(_descriptor)]
 
 
 class Discovery(_Section):
@@ -228,7 +244,8 @@ class Discovery(_Section):
     `knee_peak_pct`, when the stance knee flexion peaks, % of the gait cycle after heel strike
     within its first 40 %, the mean over the cycles of both legs but each leg's first (0
     without one; `model.cost.knee_peak_pct`); `hip_swing_peak_deg`, the swing hip flexion peak
-    (deg, after 60 % of the cycle), the same mean (`model.cost.hip_swing_peak_deg`);
+    (deg, after 60 % of the cycle), the same mean (`model.cost.hip_swing_peak_deg`); a
+    parameter's name (`model.declared`, of `control.hip`'s controller), its physical value;
     `coordinate_0`, `coordinate_1` (the first two of the normalized box) for the test problems."""
     lower: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] = (0.2, 0.2)
     upper: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] = (1.8, 1.0)
@@ -370,13 +387,14 @@ class Config(_Section):
                     "start from the previous stage's result"
                 )
         for i, (_, c) in enumerate(stages):
-            walking = set(c.discovery.descriptors) <= set(WALKING_DESCRIPTORS)
-            if self.stage_kind(i) == "discovery" and walking != (self.problem == "walking"):
+            fits = set(self.descriptors_of_problem())
+            if self.stage_kind(i) == "discovery" and not set(c.discovery.descriptors) <= fits:
                 where = f"stages.{i}.discovery.descriptors" if self.stages else "descriptors"
                 raise ValueError(
                     f"{where}: {list(c.discovery.descriptors)} do not describe the "
-                    f"{self.problem} problem (walking: {', '.join(WALKING_DESCRIPTORS)}; test "
-                    "problems: coordinate_0, coordinate_1)"
+                    f"{self.problem} problem (walking: {', '.join(WALKING_DESCRIPTORS)} or a "
+                    f"parameter of control.hip {self.control.hip}; test problems: "
+                    f"{', '.join(TEST_DESCRIPTORS)})"
                 )
         if self.control.hip != "paper" and stages[0][1].ga.start == "default":
             raise ValueError(
@@ -390,6 +408,14 @@ class Config(_Section):
                 f"({last.ga.population}), got {self.refine.top_k}"
             )
         return self
+
+    def descriptors_of_problem(self) -> tuple[str, ...]:
+        """The descriptors a discovery stage of this problem takes: the walking problem's gait
+        measures and its hip controller's parameters (physical units), or a test problem's
+        coordinates."""
+        if self.problem != "walking":
+            return TEST_DESCRIPTORS
+        return (*WALKING_DESCRIPTORS, *declared.names(self.control.hip))
 
     def stage_kind(self, i: int) -> str:
         """`ga` or `discovery`: the kind of GA stage i (`ga` when there are no stages)."""

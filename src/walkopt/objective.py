@@ -38,4 +38,4 @@ class Objective:
     trace: Callable[[np.ndarray], dict[str, np.ndarray]] | None = None
     check: Callable[[np.ndarray], dict] | None = None  # a walker's gait at half the time step
     save: Callable[[Path, np.ndarray], None] | None = None  # (path, x): the result's parameter file
-    parameters: Callable[[np.ndarray], dict[str, float]] | None = None  # x as named values
+    parameters: Callable[[np.ndarray], dict] | None = None  # x [dim] or [P, dim], named

@@ -34,7 +34,9 @@ DESCRIPTORS: dict[str, Callable[[np.ndarray, Metrics], np.ndarray]] = {
 """Each descriptor of a batch x [P, dim] from its metrics: the scored rollout's distance over its
 time and over its steps, the stop's share of its stance knee moment (a faller's too), when its
 stance knee flexion peaks (% of the cycle), its swing hip flexion peak (deg; both 0 for a rollout
-without a counted cycle), or a test problem's first coordinates."""
+without a counted cycle), or a test problem's first coordinates. Any other descriptor is a
+parameter's name (the config allows the walking model's): its physical value, from the
+objective's `parameters`."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,12 +54,21 @@ def grid(cfg: Config) -> archive.Grid:
     return archive.Grid(tuple(d.lower), tuple(d.upper), tuple(d.bins))
 
 
-def _score(m: dict, x: np.ndarray, cfg: Config) -> tuple[np.ndarray, ...]:
+def _describe(name: str, x: np.ndarray, m: Metrics, objective: Objective) -> np.ndarray:
+    """Descriptor `name` of the batch x [P, dim]: one of `DESCRIPTORS`, else the physical value
+    of the objective's parameter of that name."""
+    if name in DESCRIPTORS:
+        return DESCRIPTORS[name](x, m)
+    return np.asarray(objective.parameters(x)[name])
+
+
+def _score(m: dict, x: np.ndarray, cfg: Config, objective: Objective) -> tuple[np.ndarray, ...]:
     """Cost, descriptors [P, 2], walked and c_mt (NaN for a faller or a test problem) of the
     candidates x from their metrics m."""
     m = {k: np.asarray(v) for k, v in m.items()}
     cost = np.asarray(sanitize(m["cost"]), np.float64)
-    desc = np.stack([DESCRIPTORS[name](x, m) for name in cfg.discovery.descriptors], axis=1)
+    names = cfg.discovery.descriptors
+    desc = np.stack([_describe(name, x, m, objective) for name in names], axis=1)
     walked = np.asarray(m["walked"], bool) & np.isfinite(m["cost"])
     c_mt = np.where(walked, m.get("cost_of_transport", np.full(len(x), np.nan)), np.nan)
     return cost, desc.astype(np.float64), walked, c_mt.astype(np.float64)
@@ -81,7 +92,7 @@ def init(objective: Objective, cfg: Config, centers: np.ndarray) -> DiscoverySta
     x = np.clip(centers[np.arange(d.batch) % len(centers)] + noise, 0.0, 1.0).astype(np.float32)
     x[: len(centers)] = centers
     state = DiscoveryState(archive.empty(grid(cfg), objective.dim, 2), 0)
-    return _insert(state, cfg, x, _score(objective.evaluate(x), x, cfg), 0)[0]
+    return _insert(state, cfg, x, _score(objective.evaluate(x), x, cfg, objective), 0)[0]
 
 
 def generation(
@@ -93,7 +104,7 @@ def generation(
     rng = np.random.default_rng([d.seed, gen])
     x = archive.ask(rng, state.archive, d.batch, d.iso_std, d.line_std, d.walker_share)
     m = objective.evaluate(x)
-    scored = _score(m, x, cfg)
+    scored = _score(m, x, cfg, objective)
     state, changed = _insert(state, cfg, x, scored, gen)
     cost, _, walked, _ = scored
     a = state.archive
