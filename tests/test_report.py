@@ -409,6 +409,11 @@ def test_the_map_figure_names_its_cells_walkers_colour_and_table_one_gaits(tmp_p
     assert ax.get_xlabel() == "speed (m/s)" and ax.get_ylabel() == "step length (m)"
     other = read_map(write_map(tmp_path))._replace(descriptors=("coordinate_0", "coordinate_1"))
     assert not figures.plot_map(other).axes[0].texts  # not a walking map: no Table I gaits
+    kex = read_map(write_map(tmp_path))._replace(descriptors=("k_kex", "knee_peak_pct"))
+    ax = figures.plot_map(kex).axes[0]  # a map over a parameter: its declared unit
+    assert ax.get_xlabel() == "k_kex (N*m/rad)"
+    assert ax.get_ylabel() == "stance knee flexion peak (% of cycle)"
+    assert "at k_kex 1.22 N*m/rad, stance knee flexion peak 0.68 % of cycle" in ax.get_title()
 
 
 @pytest.mark.parametrize(

@@ -25,7 +25,7 @@ from matplotlib.figure import Figure
 from walkopt.analysis import gait
 from walkopt.analysis.gait import Trace
 from walkopt.analysis.speed_sweep import Sweep
-from walkopt.model import reference
+from walkopt.model import declared, reference
 from walkopt.model.reference import PCT
 from walkopt.model.trace import TraceError
 from walkopt.model.vocab import EVENTS, JOINTS, LEGS, MUSCLES, UNITS
@@ -497,6 +497,11 @@ DESCRIPTOR_LABELS = {  # a map descriptor -> its name and unit, and Table I's ke
     "speed_m_s": ("speed", "m/s", "speed"),
     "step_length_m": ("step length", "m", "step_length"),
 }
+MEASURE_LABELS = {  # the other gait measures a map may span -> their names and units
+    "knee_stop_share": ("knee stop's share", ""),
+    "knee_peak_pct": ("stance knee flexion peak", "% of cycle"),
+    "hip_swing_peak_deg": ("swing hip flexion peak", "deg"),
+}
 
 
 class GaitMap(NamedTuple):
@@ -529,8 +534,12 @@ def best_walker_text(gait_map: GaitMap) -> str:
 
 
 def _descriptor(name: str) -> tuple[str, str]:
-    """A descriptor's name in words and its unit ("" for one this module does not know)."""
-    return DESCRIPTOR_LABELS.get(name, (name, "", ""))[:2]
+    """A descriptor's name in words and its unit: a gait measure's, a parameter's name and
+    declared unit, else the name itself without a unit."""
+    if name in DESCRIPTOR_LABELS:
+        return DESCRIPTOR_LABELS[name][:2]
+    units = {p.name: p.unit for p in declared.DECLARED}
+    return MEASURE_LABELS.get(name, (name, units.get(name, "")))
 
 
 def _cell_size(centre: np.ndarray) -> np.ndarray:
