@@ -235,9 +235,11 @@ def test_bad_discovery_settings_are_one_line_errors(tmp_path, capsys, change, me
     assert err.count("\n") == 1 and message.split(":")[0] in err
 
 
-@pytest.mark.parametrize("name", ["knee_stop_share", "knee_peak_pct", "hip_swing_peak_deg"])
+@pytest.mark.parametrize(
+    "name", ["knee_stop_share", "knee_peak_pct", "knee_peak_deg", "hip_swing_peak_deg"]
+)
 def test_the_joint_descriptors_are_the_rollouts_metrics(name: str):
-    """The descriptors are the metrics `knee_stop_share`, `knee_peak_pct` and
+    """The descriptors are the metrics `knee_stop_share`, `knee_peak_pct`, `knee_peak_deg` and
     `hip_swing_peak_deg` (`walkopt.model.cost`)."""
     m = {name: np.array([0.25, 0.0, 1.0, 0.0], np.float32)}
     knee = {"descriptors": ["speed_m_s", name], "lower": [0.6, 0.0]}

@@ -52,6 +52,8 @@ def test_event_sequence_per_cycle_follows_the_paper(run: str):
     knee = _cycle_peaks(events, q[:, :, 1], sim.KNEE_PEAK_WINDOW)
     hip = _cycle_peaks(events, q[:, :, 0], sim.HIP_SWING_WINDOW)
     np.testing.assert_allclose(float(cost.knee_peak_pct(st.metrics)), knee[:, 1].mean(), atol=0.2)
+    peak = float(cost.knee_peak_deg(st.metrics))
+    np.testing.assert_allclose(peak, np.degrees(knee[:, 0]).mean(), atol=0.05)
     swing = float(cost.hip_swing_peak_deg(st.metrics))
     np.testing.assert_allclose(swing, np.degrees(hip[:, 0]).mean(), atol=0.05)
 
@@ -109,9 +111,11 @@ def test_the_rollouts_stance_knee_impulses_are_its_traces():
     np.testing.assert_allclose(st.metrics.knee_stop_impulse, stop, rtol=1e-3)
     np.testing.assert_allclose(st.metrics.knee_units_impulse, units, rtol=1e-3)
     share = float(cost.knee_stop_share(st.metrics))
-    report = gait.knee_mechanics(tr)["stop_share_stance"]
+    mechanics = gait.knee_mechanics(tr)
+    report = mechanics["stop_share_stance"]
     assert 0.2 < report < 0.4 and abs(share - report) < 0.04, (share, report)
-    knee = gait.knee_mechanics(tr)["stance_flexion_peak_pct"]
+    knee, flexion = mechanics["stance_flexion_peak_pct"], mechanics["stance_flexion_peak_deg"]
     hip = gait.hip_mechanics(gait.joint_curves(tr)["angle_deg"][0][:, 0])["swing_flexion_peak_deg"]
     assert abs(float(cost.knee_peak_pct(st.metrics)) - knee) < 2.0, knee
+    assert abs(float(cost.knee_peak_deg(st.metrics)) - flexion) < 1.0, flexion
     assert abs(float(cost.hip_swing_peak_deg(st.metrics)) - hip) < 1.5, hip

@@ -138,7 +138,8 @@ def test_a_cycle_peak_by_hand():
     knee's window (the first 40 % of the 1 s stride before), the peak is 30 deg at 1.15 s: 15 %
     of its 1 s stride; a deeper angle at 1.5 s lies beyond it. With the swing hip's window (after
     60 %) the peak is that at 1.8 s, 25 deg at 80 %, and not the deeper one at 1.5 s.
-    `cost.knee_peak_pct` and `hip_swing_peak_deg` are 0 before a counted cycle."""
+    `cost.knee_peak_pct`, `knee_peak_deg` and `hip_swing_peak_deg` are 0 before a counted
+    cycle."""
     t, angle = 0.01 * np.arange(301), np.zeros(301)
     angle[10], angle[115], angle[150], angle[180] = 0.9, np.radians(30.0), 0.9, np.radians(25.0)
     knee = hip = start_peak(jnp.zeros((), jnp.float32))
@@ -150,10 +151,12 @@ def test_a_cycle_peak_by_hand():
         hip = sim.cycle_peak(hip, strike, sample, np.float32(t[i]), sim.HIP_SWING_WINDOW)
         if i == 199:
             walker = walker.replace(knee_peak=knee, hip_swing=hip)
-            assert float(cost.knee_peak_pct(walker)) == float(cost.hip_swing_peak_deg(walker)) == 0
+            peaks = (cost.knee_peak_pct, cost.knee_peak_deg, cost.hip_swing_peak_deg)
+            assert [float(f(walker)) for f in peaks] == [0.0, 0.0, 0.0]
     assert int(knee.count) == int(hip.count) == 1
     walker = walker.replace(knee_peak=knee, hip_swing=hip)
     np.testing.assert_allclose(float(cost.knee_peak_pct(walker)), 15.0, rtol=1e-4)
+    np.testing.assert_allclose(float(cost.knee_peak_deg(walker)), 30.0, rtol=1e-4)
     np.testing.assert_allclose(float(hip.pct_sum), 80.0, rtol=1e-4)
     np.testing.assert_allclose(float(cost.hip_swing_peak_deg(walker)), 25.0, rtol=1e-4)
 

@@ -209,10 +209,11 @@ WALKING_DESCRIPTORS = (
     "step_length_m",
     "knee_stop_share",
     "knee_peak_pct",
+    "knee_peak_deg",
     "hip_swing_peak_deg",
 )
 """A rollout's distance over its time and over its steps, its stance knee's stop share, when its
-stance knee flexion peaks, and its swing hip flexion peak: defined for fallers too."""
+stance knee flexion peaks and how far, and its swing hip flexion peak: defined for fallers too."""
 TEST_DESCRIPTORS = ("coordinate_0", "coordinate_1")
 PARAMETER_NAMES = tuple(dict.fromkeys(p.name for p in declared.DECLARED))
 
@@ -243,7 +244,8 @@ class Discovery(_Section):
     moment impulse, stop / (stop + knee units), 0 without either (`model.cost.knee_stop_share`);
     `knee_peak_pct`, when the stance knee flexion peaks, % of the gait cycle after heel strike
     within its first 40 %, the mean over the cycles of both legs but each leg's first (0
-    without one; `model.cost.knee_peak_pct`); `hip_swing_peak_deg`, the swing hip flexion peak
+    without one; `model.cost.knee_peak_pct`); `knee_peak_deg`, that peak's flexion (deg), the
+    same mean; `hip_swing_peak_deg`, the swing hip flexion peak
     (deg, after 60 % of the cycle), the same mean (`model.cost.hip_swing_peak_deg`); a
     parameter's name (`model.declared`, of `control.hip`'s controller), its physical value;
     `coordinate_0`, `coordinate_1` (the first two of the normalized box) for the test problems."""

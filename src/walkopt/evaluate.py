@@ -79,6 +79,7 @@ SCORED = (
     ("knee_units_impulse_Nms", "N·m·s", "the same of the knee clutch units, sum of |torque|"),
     ("knee_stop_share", "", "stop / (stop + units) of those two impulses"),
     ("knee_peak_pct", "%", "stance knee flexion peak after heel strike, % of the cycle, mean"),
+    ("knee_peak_deg", "deg", "stance knee flexion peak (first 40 % of the cycle), mean"),
     ("hip_swing_peak_deg", "deg", "swing hip flexion peak (after 60 % of the cycle), mean"),
 )
 """The scored rollout: the cost's gait cycles, from the worst start speed of the config."""

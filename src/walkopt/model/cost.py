@@ -21,7 +21,7 @@ import dataclasses
 
 import jax.numpy as jnp
 
-from walkopt.model.state import Metrics
+from walkopt.model.state import CyclePeak, Metrics
 from walkopt.model.vocab import GRAVITY as G
 
 MIN_PROGRESS = 0.1  # m + steps, floor of D + N so a walker that falls at once has a finite cost
@@ -83,10 +83,21 @@ def knee_peak_pct(m: Metrics) -> jnp.ndarray:
     return jnp.where(k.count > 0, k.pct_sum / jnp.maximum(k.count, 1), 0.0)
 
 
+def knee_peak_deg(m: Metrics) -> jnp.ndarray:
+    """The stance knee flexion peak's mean (deg), over the counted cycles of both legs; 0 without
+    one. Its timing (`knee_peak_pct`) is that of a flexion only where this is well above the
+    hyperextension stop's angle: a knee resting on its stop peaks anywhere in the window."""
+    return _mean_peak_deg(m.knee_peak)
+
+
 def hip_swing_peak_deg(m: Metrics) -> jnp.ndarray:
     """The swing hip flexion peak's mean (deg, Winter's signs) over the counted cycles of both
-    legs (`sim.cycle_peak`); 0 without one."""
-    k = m.hip_swing
+    legs; 0 without one."""
+    return _mean_peak_deg(m.hip_swing)
+
+
+def _mean_peak_deg(k: CyclePeak) -> jnp.ndarray:
+    """A cycle peak's mean value (deg) over its counted cycles (`sim.cycle_peak`); 0 without one."""
     return jnp.where(k.count > 0, jnp.degrees(k.value_sum) / jnp.maximum(k.count, 1), 0.0)
 
 

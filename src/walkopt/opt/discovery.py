@@ -27,13 +27,14 @@ DESCRIPTORS: dict[str, Callable[[np.ndarray, Metrics], np.ndarray]] = {
     "step_length_m": lambda x, m: m["distance_m"] / np.maximum(m["steps"], 1),
     "knee_stop_share": lambda x, m: m["knee_stop_share"],
     "knee_peak_pct": lambda x, m: m["knee_peak_pct"],
+    "knee_peak_deg": lambda x, m: m["knee_peak_deg"],
     "hip_swing_peak_deg": lambda x, m: m["hip_swing_peak_deg"],
     "coordinate_0": lambda x, m: x[:, 0],
     "coordinate_1": lambda x, m: x[:, 1],
 }
 """Each descriptor of a batch x [P, dim] from its metrics: the scored rollout's distance over its
 time and over its steps, the stop's share of its stance knee moment (a faller's too), when its
-stance knee flexion peaks (% of the cycle), its swing hip flexion peak (deg; both 0 for a rollout
+stance knee flexion peaks (% of the cycle) and how far (deg), its swing hip flexion peak (deg; both 0 for a rollout
 without a counted cycle), or a test problem's first coordinates. Any other descriptor is a
 parameter's name (the config allows the walking model's): its physical value, from the
 objective's `parameters`."""

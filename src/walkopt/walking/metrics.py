@@ -38,6 +38,7 @@ def metrics(
         "knee_units_impulse_Nms": m.knee_units_impulse,
         "knee_stop_share": cost_mod.knee_stop_share(m),
         "knee_peak_pct": cost_mod.knee_peak_pct(m),
+        "knee_peak_deg": cost_mod.knee_peak_deg(m),
         "hip_swing_peak_deg": cost_mod.hip_swing_peak_deg(m),
         **{f"{ENERGY}{k}": v for k, v in ledger.summary(m.ledger).items()},
     }
