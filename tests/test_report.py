@@ -412,8 +412,16 @@ def test_the_map_figure_names_its_cells_walkers_colour_and_table_one_gaits(tmp_p
     kex = read_map(write_map(tmp_path))._replace(descriptors=("k_kex", "knee_peak_pct"))
     ax = figures.plot_map(kex).axes[0]  # a map over a parameter: its declared unit
     assert ax.get_xlabel() == "k_kex (N*m/rad)"
-    assert ax.get_ylabel() == "stance knee flexion peak (% of cycle)"
-    assert "at k_kex 1.22 N*m/rad, stance knee flexion peak 0.68 % of cycle" in ax.get_title()
+    assert ax.get_ylabel() == "stance knee flexion peak's time (% of cycle)"
+    assert (
+        "at k_kex 1.22 N*m/rad, stance knee flexion peak's time 0.68 % of cycle" in ax.get_title()
+    )
+    knee = kex._replace(descriptors=("knee_peak_deg", "knee_stop_share"))
+    ax = figures.plot_map(knee).axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == (
+        "stance knee flexion peak (deg)",
+        "knee stop's share",
+    )
 
 
 @pytest.mark.parametrize(

@@ -215,7 +215,7 @@ WALKING_DESCRIPTORS = (
 """A rollout's distance over its time and over its steps, its stance knee's stop share, when its
 stance knee flexion peaks and how far, and its swing hip flexion peak: defined for fallers too."""
 TEST_DESCRIPTORS = ("coordinate_0", "coordinate_1")
-PARAMETER_NAMES = tuple(dict.fromkeys(p.name for p in declared.DECLARED))
+PARAMETER_NAMES = tuple(p.name for p in declared.DECLARED)
 
 
 def _descriptor(name: str) -> str:

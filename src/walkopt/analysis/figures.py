@@ -499,7 +499,8 @@ DESCRIPTOR_LABELS = {  # a map descriptor -> its name and unit, and Table I's ke
 }
 MEASURE_LABELS = {  # the other gait measures a map may span -> their names and units
     "knee_stop_share": ("knee stop's share", ""),
-    "knee_peak_pct": ("stance knee flexion peak", "% of cycle"),
+    "knee_peak_pct": ("stance knee flexion peak's time", "% of cycle"),
+    "knee_peak_deg": ("stance knee flexion peak", "deg"),
     "hip_swing_peak_deg": ("swing hip flexion peak", "deg"),
 }
 
