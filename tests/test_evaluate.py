@@ -14,7 +14,8 @@ from walkopt.model import trace as trace_format
 KEYS = (
     "distance_m", "steps", "gait_cycles", "fell", "fall_time_s", "sim_time_s", "positive_work_J",
     "cost_of_transport", "cost", "ankle_pd_work_J", "joint_limit_work_J", "knee_stop_impulse_Nms",
-    "knee_units_impulse_Nms", "knee_stop_share", "knee_peak_pct", "knee_peak_deg", "hip_swing_peak_deg",
+    "knee_units_impulse_Nms", "knee_stop_share", "knee_peak_pct", "knee_peak_deg",
+    "hip_swing_peak_deg",
 )  # fmt: skip
 
 

@@ -503,6 +503,7 @@ MEASURE_LABELS = {  # the other gait measures a map may span -> their names and 
     "knee_peak_deg": ("stance knee flexion peak", "deg"),
     "hip_swing_peak_deg": ("swing hip flexion peak", "deg"),
 }
+PARAMETER_UNITS = {p.name: p.unit for p in declared.DECLARED}  # a map over a parameter's value
 
 
 class GaitMap(NamedTuple):
@@ -539,8 +540,7 @@ def _descriptor(name: str) -> tuple[str, str]:
     declared unit, else the name itself without a unit."""
     if name in DESCRIPTOR_LABELS:
         return DESCRIPTOR_LABELS[name][:2]
-    units = {p.name: p.unit for p in declared.DECLARED}
-    return MEASURE_LABELS.get(name, (name, units.get(name, "")))
+    return MEASURE_LABELS.get(name, (name, PARAMETER_UNITS.get(name, "")))
 
 
 def _cell_size(centre: np.ndarray) -> np.ndarray:

@@ -235,6 +235,11 @@ DECLARED: tuple[Parameter, ...] = (
 )
 
 
+def parameters(hip: str) -> tuple[Parameter, ...]:
+    """Hip controller `hip`'s parameters, in their declared order."""
+    return tuple(p for p in DECLARED if p.hip in (None, hip))
+
+
 def names(hip: str) -> tuple[str, ...]:
     """The names of hip controller `hip`'s parameters, in their declared order."""
-    return tuple(p.name for p in DECLARED if p.hip in (None, hip))
+    return tuple(p.name for p in parameters(hip))

@@ -1,11 +1,11 @@
 """The optimized parameters of the model (Endo & Herr, section II.C) as spaces and files.
 
 Every parameter, declared once in `walkopt.model.declared`, has a name, unit, two values, bounds,
-scale, source and, for the hip's swing laws, the hip controller it belongs to (`control.hip`). A `Space` is one controller's parameters: the
-paper's 19 (`PAPER`, whose names the module-level functions use) or the reflex controller's 20
-(the thigh PD's three replaced by four swing reflex gains). Optimizers see a normalized vector x in
-[0, 1]^dim; `Space.to_physical` / `to_normalized` map both ways; `save_json` / `load_json` keep
-names and units.
+scale, source and, for the hip's swing laws, the hip controller it belongs to (`control.hip`). A
+`Space` is one controller's parameters: the paper's 19 (`PAPER`, whose names the module-level
+functions use) or the reflex controller's 20 (the thigh PD's three replaced by four swing reflex
+gains). Optimizers see a normalized vector x in [0, 1]^dim; `Space.to_physical` /
+`to_normalized` map both ways; `save_json` / `load_json` keep names and units.
 
 Two parameter sets: `literature` (Geyer & Herr 2010, "GH2010", where it has a value, reasoned hand
 choices otherwise: `source` says which; the search starts there) and `defaults`, the paper
@@ -29,6 +29,7 @@ from flax import struct
 from jax import Array
 
 from walkopt import files
+from walkopt.model import declared
 from walkopt.model.declared import DECLARED, Parameter
 from walkopt.model.vocab import HIP_CONTROLLERS
 
@@ -151,9 +152,7 @@ class Space:
         return dict(zip(self.names, p.T.tolist(), strict=True))
 
 
-SPACES = {
-    hip: Space(hip, tuple(p for p in DECLARED if p.hip in (None, hip))) for hip in HIP_CONTROLLERS
-}
+SPACES = {hip: Space(hip, declared.parameters(hip)) for hip in HIP_CONTROLLERS}
 PAPER = SPACES["paper"]
 """The paper's 19 parameters; the module-level names below are its."""
 PARAMETERS, NAMES, DIM, INDEX = PAPER.parameters, PAPER.names, PAPER.dim, PAPER.index

@@ -34,10 +34,10 @@ DESCRIPTORS: dict[str, Callable[[np.ndarray, Metrics], np.ndarray]] = {
 }
 """Each descriptor of a batch x [P, dim] from its metrics: the scored rollout's distance over its
 time and over its steps, the stop's share of its stance knee moment (a faller's too), when its
-stance knee flexion peaks (% of the cycle) and how far (deg), its swing hip flexion peak (deg; both 0 for a rollout
-without a counted cycle), or a test problem's first coordinates. Any other descriptor is a
-parameter's name (the config allows the walking model's): its physical value, from the
-objective's `parameters`."""
+stance knee flexion peaks (% of the cycle) and how far (deg), its swing hip flexion peak (deg; the
+three 0 for a rollout without a counted cycle), or a test problem's first coordinates. Any other
+descriptor is a parameter's name (the config allows the walking model's): its physical value,
+from the objective's `parameters`."""
 
 
 @dataclasses.dataclass(frozen=True)
