@@ -25,10 +25,15 @@ ROWS: tuple[tuple[str, tuple[str, ...], str], ...] = (
         for key, kind in (("angle_deg", "angle"), ("moment_nm_per_kg", "moment"))
         for j in JOINTS
     ),
-    ("hip range (deg; Winter 32.8)", ("hip", "model", "range_deg"), "{:.1f}"),
+    ("hip range (deg; Winter 32.8, CGM2.3 39.1)", ("hip", "model", "range_deg"), "{:.1f}"),
     (
-        "swing hip flexion peak (deg; Winter 21.9)",
+        "swing hip flexion peak (deg; Winter 21.9, CGM2.3 37.0)",
         ("hip", "model", "swing_flexion_peak_deg"),
+        "{:.1f}",
+    ),
+    (
+        "swing thigh peak from the vertical (deg; CGM2.3 26.0)",
+        ("hip", "thigh", "model", "swing_flexion_peak_deg"),
         "{:.1f}",
     ),
     ("knee stop share of stance impulse", ("knee", "stop_share_stance"), "{:.2f}"),

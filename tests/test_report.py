@@ -546,7 +546,7 @@ def test_the_hip_range_and_swing_flexion_peak_against_winters():
     of the cycle in swing (Winter's: 21.9 deg at 88 %); Winter's figures are its curve's own."""
     trace = dict(np.load(EXAMPLE / "trace.npz"))
     curve = gait.joint_curves(trace)["angle_deg"][0]
-    hip = gait.hip_mechanics_against_winter(curve)
+    hip = gait.hip_mechanics_against_humans(curve, curve[:, 0])
     assert hip["winter"]["range_deg"] == pytest.approx(32.82)
     assert hip["winter"]["swing_flexion_peak_deg"] == pytest.approx(21.87)
     assert hip["winter"]["swing_flexion_peak_pct"] == 88.0
@@ -554,7 +554,26 @@ def test_the_hip_range_and_swing_flexion_peak_against_winters():
     assert 42.0 < hip["model"]["swing_flexion_peak_deg"] < 50.0
     assert hip["model"]["range_deg"] == pytest.approx(curve[:, 0].max() - curve[:, 0].min())
     text = markdown(gait.summarize(trace))
-    assert "Hip: range 65.5" in text and "(Winter: 32.820)" in text
+    assert "Hip: range 65.5" in text and "(Winter: 32.820, CGM2.3: 39.108)" in text
+
+
+def test_the_thigh_angle_is_the_hip_less_the_hat_pitch_and_cgms_the_hip_less_the_pelvis_tilt():
+    """The thigh from the vertical: a HAT pitched 0.1 rad forward throughout lowers the thigh's
+    curve by 5.73 deg and keeps its range; CGM2.3's thigh is its hip flexion less its pelvis's
+    anterior tilt (at 0 %: 36.08 - 12.29 deg; swing peak 26.01 deg at 86 %)."""
+    trace = dict(np.load(EXAMPLE / "trace.npz"))
+    trace["hat_pitch"] = np.full_like(trace["hat_pitch"], 0.1)
+    hip_deg = np.degrees(trace["joint_angle"][:, 0, 0])
+    np.testing.assert_allclose(gait.thigh_angle_deg(trace, 0), hip_deg - 5.7296, atol=1e-3)
+    hip = gait.summarize(trace)["hip"]
+    assert hip["thigh"]["model"]["range_deg"] == pytest.approx(hip["model"]["range_deg"])
+    drop = hip["model"]["swing_flexion_peak_deg"] - hip["thigh"]["model"]["swing_flexion_peak_deg"]
+    assert drop == pytest.approx(5.7296, abs=1e-3)
+    cgm = gait.hip_mechanics_against_humans(np.zeros((101, 3)), np.zeros(101))
+    assert cgm["cgm"]["swing_flexion_peak_deg"] == pytest.approx(37.0497)
+    assert cgm["thigh"]["cgm"]["swing_flexion_peak_deg"] == pytest.approx(26.0137)
+    assert cgm["thigh"]["cgm"]["swing_flexion_peak_pct"] == 86.0
+    assert "Thigh from the vertical" in markdown(gait.summarize(trace))
 
 
 def test_the_report_names_the_hip_controller_and_changed_stops(tmp_path):

@@ -31,7 +31,15 @@ import numpy as np
 
 from walkopt import files
 from walkopt.model.clutch import ARMS
-from walkopt.model.reference import N_POINTS, PCT, Curve, cgm_moments, perry_emg, winter_angles
+from walkopt.model.reference import (
+    N_POINTS,
+    PCT,
+    Curve,
+    cgm_angles,
+    cgm_moments,
+    perry_emg,
+    winter_angles,
+)
 from walkopt.model.trace import TraceError
 from walkopt.model.vocab import (
     CLUTCHES,
@@ -312,12 +320,28 @@ def hip_mechanics(curve: np.ndarray) -> dict[str, float]:
     }
 
 
-def hip_mechanics_against_winter(angle_deg: np.ndarray) -> dict[str, dict[str, float]]:
-    """`hip_mechanics` of the model's mean joint angles (deg, (101, 3): `joint_curves`'s
-    "angle_deg" mean) at the hip and of Winter's."""
+def thigh_angle_deg(trace: Trace, leg: int) -> np.ndarray:
+    """Each sample's thigh angle from the vertical (deg, forward +): the hip's flexion less the
+    HAT's forward pitch (as the hip controllers read it, `model.start.hip_signals`)."""
+    hip = np.asarray(trace["joint_angle"], float)[:, leg, JOINTS.index("hip")]
+    return np.degrees(hip - np.asarray(trace["hat_pitch"], float))
+
+
+def hip_mechanics_against_humans(angle_deg: np.ndarray, thigh_deg: np.ndarray) -> dict[str, Any]:
+    """`hip_mechanics` of the model's mean hip angle (deg, (101, 3): `joint_curves`'s "angle_deg"
+    mean) beside Winter's and CGM2.3's, and of its mean thigh angle from the vertical (101,
+    `thigh_angle_deg`) beside CGM2.3's (its hip flexion less its pelvis's anterior tilt): the
+    model's HAT is not tilted like a pelvis, so the thigh compares in one frame."""
+    cgm = cgm_angles()
+    cgm_hip = np.asarray(cgm["hip"][0], float)
     return {
         "model": hip_mechanics(angle_deg[:, JOINTS.index("hip")]),
         "winter": hip_mechanics(np.asarray(winter_angles()["hip"][0], float)),
+        "cgm": hip_mechanics(cgm_hip),
+        "thigh": {
+            "model": hip_mechanics(thigh_deg),
+            "cgm": hip_mechanics(cgm_hip - np.asarray(cgm["pelvis_tilt"][0], float)),
+        },
     }
 
 
@@ -373,7 +397,8 @@ def summarize(
         "units": units,
     }
     out["knee"] = knee_mechanics(trace, leg, skip, n)
-    out["hip"] = hip_mechanics_against_winter(curves["angle_deg"][0])
+    thigh, _ = cycle_average(trace, thigh_angle_deg, leg, skip, n)
+    out["hip"] = hip_mechanics_against_humans(curves["angle_deg"][0], thigh)
     if "ce_power" in trace:
         out["muscle_cost_of_transport"] = muscle_cost_of_transport(trace, skip, n)
     return files.jsonable(out)

@@ -135,20 +135,39 @@ def _knee_lines(knee: Mapping[str, float]) -> list[str]:
     ]
 
 
-def _hip_lines(hip: Mapping[str, Mapping[str, float]] | None) -> list[str]:
-    """The hip's line of report.md: its range and swing flexion peak beside Winter's."""
+def _hip_lines(hip: Mapping[str, Any] | None) -> list[str]:
+    """The hip's lines of report.md: its range and swing flexion peak beside Winter's and
+    CGM2.3's, and the thigh's from the vertical beside CGM2.3's."""
     if hip is None:  # an agreement.json from before the hip's line
         return []
-    m, w, num = hip["model"], hip["winter"], gait.fmt
-    return [
-        "",
-        (
-            f"Hip: range {num(m['range_deg'])} deg (Winter: {num(w['range_deg'])}); swing "
-            f"flexion peak {num(m['swing_flexion_peak_deg'])} deg at "
-            f"{m['swing_flexion_peak_pct']:.0f} % of the cycle (Winter: "
-            f"{num(w['swing_flexion_peak_deg'])} deg at {w['swing_flexion_peak_pct']:.0f} %)."
-        ),
-    ]
+    lines = ["", f"Hip: {_range_and_peak(hip, 'flexion')}."]
+    if "thigh" in hip:  # an agreement.json from before the thigh's line
+        lines += [
+            "",
+            (
+                f"Thigh from the vertical (the hip less the HAT's pitch; CGM2.3: the hip less "
+                f"the pelvis's anterior tilt): {_range_and_peak(hip['thigh'], 'angle')}."
+            ),
+        ]
+    return lines
+
+
+def _range_and_peak(hip: Mapping[str, Mapping[str, float]], what: str) -> str:
+    """An angle's range and swing peak, the model's beside the human references' in `hip`."""
+    num = gait.fmt
+    refs = (("winter", "Winter"), ("cgm", "CGM2.3"))
+    humans = [(name, hip[key]) for key, name in refs if key in hip]
+    m = hip["model"]
+    ranges = ", ".join(f"{name}: {num(h['range_deg'])}" for name, h in humans)
+    peaks = ", ".join(
+        f"{name}: {num(h['swing_flexion_peak_deg'])} deg at {h['swing_flexion_peak_pct']:.0f} %"
+        for name, h in humans
+    )
+    return (
+        f"range {num(m['range_deg'])} deg ({ranges}); swing {what} peak "
+        f"{num(m['swing_flexion_peak_deg'])} deg at {m['swing_flexion_peak_pct']:.0f} % of the "
+        f"cycle ({peaks})"
+    )
 
 
 def _joint_row(joint: str, angle: Mapping[str, float], moment: Mapping[str, float]) -> str:
