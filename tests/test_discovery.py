@@ -236,11 +236,18 @@ def test_bad_discovery_settings_are_one_line_errors(tmp_path, capsys, change, me
 
 
 @pytest.mark.parametrize(
-    "name", ["knee_stop_share", "knee_peak_pct", "knee_peak_deg", "hip_swing_peak_deg"]
+    "name",
+    [
+        "knee_stop_share",
+        "knee_peak_pct",
+        "knee_peak_deg",
+        "hip_swing_peak_deg",
+        "thigh_swing_peak_deg",
+    ],
 )
 def test_the_joint_descriptors_are_the_rollouts_metrics(name: str):
-    """The descriptors are the metrics `knee_stop_share`, `knee_peak_pct`, `knee_peak_deg` and
-    `hip_swing_peak_deg` (`walkopt.model.cost`)."""
+    """The descriptors are the metrics `knee_stop_share`, `knee_peak_pct`, `knee_peak_deg`,
+    `hip_swing_peak_deg` and `thigh_swing_peak_deg` (`walkopt.model.cost`)."""
     m = {name: np.array([0.25, 0.0, 1.0, 0.0], np.float32)}
     knee = {"descriptors": ["speed_m_s", name], "lower": [0.6, 0.0]}
     knee.update(upper=[1.6, 0.5], bins=[10, 10])

@@ -16,6 +16,7 @@ KEYS = (
     "cost_of_transport", "cost", "ankle_pd_work_J", "joint_limit_work_J", "knee_stop_impulse_Nms",
     "knee_units_impulse_Nms", "knee_stop_share", "knee_peak_pct", "knee_peak_deg",
     "hip_swing_peak_deg",
+    "thigh_swing_peak_deg",
 )  # fmt: skip
 
 

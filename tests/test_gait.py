@@ -51,11 +51,15 @@ def test_event_sequence_per_cycle_follows_the_paper(run: str):
     q = np.asarray(out.qpos)[:, 3:].reshape(-1, 2, 3)
     knee = _cycle_peaks(events, q[:, :, 1], sim.KNEE_PEAK_WINDOW)
     hip = _cycle_peaks(events, q[:, :, 0], sim.HIP_SWING_WINDOW)
+    pitch = np.asarray(out.qpos)[:, 2:3]
+    thigh = _cycle_peaks(events, q[:, :, 0] - pitch, sim.HIP_SWING_WINDOW)
     np.testing.assert_allclose(float(cost.knee_peak_pct(st.metrics)), knee[:, 1].mean(), atol=0.2)
     peak = float(cost.knee_peak_deg(st.metrics))
     np.testing.assert_allclose(peak, np.degrees(knee[:, 0]).mean(), atol=0.05)
     swing = float(cost.hip_swing_peak_deg(st.metrics))
     np.testing.assert_allclose(swing, np.degrees(hip[:, 0]).mean(), atol=0.05)
+    swing = float(cost.thigh_swing_peak_deg(st.metrics))
+    np.testing.assert_allclose(swing, np.degrees(thigh[:, 0]).mean(), atol=0.05)
 
 
 def _cycle_peaks(events: np.ndarray, angle: np.ndarray, window: tuple[float, float]) -> np.ndarray:
@@ -119,3 +123,5 @@ def test_the_rollouts_stance_knee_impulses_are_its_traces():
     assert abs(float(cost.knee_peak_pct(st.metrics)) - knee) < 2.0, knee
     assert abs(float(cost.knee_peak_deg(st.metrics)) - flexion) < 1.0, flexion
     assert abs(float(cost.hip_swing_peak_deg(st.metrics)) - hip) < 1.5, hip
+    thigh = gait.summarize(tr)["hip"]["thigh"]["model"]["swing_flexion_peak_deg"]
+    assert abs(float(cost.thigh_swing_peak_deg(st.metrics)) - thigh) < 1.5, thigh

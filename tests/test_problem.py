@@ -56,7 +56,7 @@ def _metrics(**kw) -> Metrics:
     base.update(kw)
     books = ledger.init(np.float32(0.0), np.zeros((2, 3), np.float32), np.zeros((2, 6), np.float32))
     none = CyclePeak(*np.zeros((4, 2)), *np.zeros(2, np.float32), np.int32(0))
-    peaks = {k: base.pop(k, none) for k in ("knee_peak", "hip_swing")}
+    peaks = {k: base.pop(k, none) for k in ("knee_peak", "hip_swing", "thigh_swing")}
     return Metrics(**{k: np.asarray(v) for k, v in base.items()}, **peaks, ledger=books)
 
 
@@ -138,8 +138,8 @@ def test_a_cycle_peak_by_hand():
     knee's window (the first 40 % of the 1 s stride before), the peak is 30 deg at 1.15 s: 15 %
     of its 1 s stride; a deeper angle at 1.5 s lies beyond it. With the swing hip's window (after
     60 %) the peak is that at 1.8 s, 25 deg at 80 %, and not the deeper one at 1.5 s.
-    `cost.knee_peak_pct`, `knee_peak_deg` and `hip_swing_peak_deg` are 0 before a counted
-    cycle."""
+    `cost.knee_peak_pct`, `knee_peak_deg`, `hip_swing_peak_deg` and `thigh_swing_peak_deg` are
+    0 before a counted cycle; the last reads its own peak (here given the knee's)."""
     t, angle = 0.01 * np.arange(301), np.zeros(301)
     angle[10], angle[115], angle[150], angle[180] = 0.9, np.radians(30.0), 0.9, np.radians(25.0)
     knee = hip = start_peak(jnp.zeros((), jnp.float32))
@@ -150,15 +150,17 @@ def test_a_cycle_peak_by_hand():
         knee = sim.cycle_peak(knee, strike, sample, np.float32(t[i]), sim.KNEE_PEAK_WINDOW)
         hip = sim.cycle_peak(hip, strike, sample, np.float32(t[i]), sim.HIP_SWING_WINDOW)
         if i == 199:
-            walker = walker.replace(knee_peak=knee, hip_swing=hip)
+            walker = walker.replace(knee_peak=knee, hip_swing=hip, thigh_swing=knee)
             peaks = (cost.knee_peak_pct, cost.knee_peak_deg, cost.hip_swing_peak_deg)
-            assert [float(f(walker)) for f in peaks] == [0.0, 0.0, 0.0]
+            peaks += (cost.thigh_swing_peak_deg,)
+            assert [float(f(walker)) for f in peaks] == [0.0, 0.0, 0.0, 0.0]
     assert int(knee.count) == int(hip.count) == 1
-    walker = walker.replace(knee_peak=knee, hip_swing=hip)
+    walker = walker.replace(knee_peak=knee, hip_swing=hip, thigh_swing=knee)
     np.testing.assert_allclose(float(cost.knee_peak_pct(walker)), 15.0, rtol=1e-4)
     np.testing.assert_allclose(float(cost.knee_peak_deg(walker)), 30.0, rtol=1e-4)
     np.testing.assert_allclose(float(hip.pct_sum), 80.0, rtol=1e-4)
     np.testing.assert_allclose(float(cost.hip_swing_peak_deg(walker)), 25.0, rtol=1e-4)
+    np.testing.assert_allclose(float(cost.thigh_swing_peak_deg(walker)), 30.0, rtol=1e-4)
 
 
 def test_config_speed_band_reaches_the_rollout_cost():

@@ -211,9 +211,11 @@ WALKING_DESCRIPTORS = (
     "knee_peak_pct",
     "knee_peak_deg",
     "hip_swing_peak_deg",
+    "thigh_swing_peak_deg",
 )
 """A rollout's distance over its time and over its steps, its stance knee's stop share, when its
-stance knee flexion peaks and how far, and its swing hip flexion peak: defined for fallers too."""
+stance knee flexion peaks and how far, its swing hip flexion peak and its swing thigh's peak from
+the vertical: defined for fallers too."""
 TEST_DESCRIPTORS = ("coordinate_0", "coordinate_1")
 PARAMETER_NAMES = tuple(p.name for p in declared.DECLARED)
 
@@ -245,8 +247,9 @@ class Discovery(_Section):
     `knee_peak_pct`, when the stance knee flexion peaks, % of the gait cycle after heel strike
     within its first 40 %, the mean over the cycles of both legs but each leg's first (0
     without one; `model.cost.knee_peak_pct`); `knee_peak_deg`, that peak's flexion (deg), the
-    same mean; `hip_swing_peak_deg`, the swing hip flexion peak
-    (deg, after 60 % of the cycle), the same mean (`model.cost.hip_swing_peak_deg`); a
+    same mean; `hip_swing_peak_deg`, the swing hip flexion peak (deg, after 60 % of the cycle),
+    the same mean (`model.cost.hip_swing_peak_deg`); `thigh_swing_peak_deg`, the swing thigh's
+    peak from the vertical in that window (deg, the hip less the HAT's pitch), the same mean; a
     parameter's name (`model.declared`, of `control.hip`'s controller), its physical value;
     `coordinate_0`, `coordinate_1` (the first two of the normalized box) for the test problems."""
     lower: Annotated[tuple[float, float], BeforeValidator(_list_as_tuple)] = (0.2, 0.2)

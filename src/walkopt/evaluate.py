@@ -81,6 +81,7 @@ SCORED = (
     ("knee_peak_pct", "%", "stance knee flexion peak after heel strike, % of the cycle, mean"),
     ("knee_peak_deg", "deg", "stance knee flexion peak (first 40 % of the cycle), mean"),
     ("hip_swing_peak_deg", "deg", "swing hip flexion peak (after 60 % of the cycle), mean"),
+    ("thigh_swing_peak_deg", "deg", "swing thigh peak from the vertical (the same window), mean"),
 )
 """The scored rollout: the cost's gait cycles, from the worst start speed of the config."""
 TRACED = (

@@ -502,6 +502,7 @@ MEASURE_LABELS = {  # the other gait measures a map may span -> their names and 
     "knee_peak_pct": ("stance knee flexion peak's time", "% of cycle"),
     "knee_peak_deg": ("stance knee flexion peak", "deg"),
     "hip_swing_peak_deg": ("swing hip flexion peak", "deg"),
+    "thigh_swing_peak_deg": ("swing thigh peak from the vertical", "deg"),
 }
 PARAMETER_UNITS = {p.name: p.unit for p in declared.DECLARED}  # a map over a parameter's value
 

@@ -96,6 +96,12 @@ def hip_swing_peak_deg(m: Metrics) -> jnp.ndarray:
     return _mean_peak_deg(m.hip_swing)
 
 
+def thigh_swing_peak_deg(m: Metrics) -> jnp.ndarray:
+    """The swing thigh's peak angle from the vertical (deg, forward +: the hip's flexion less the
+    HAT's pitch), the same mean; 0 without one."""
+    return _mean_peak_deg(m.thigh_swing)
+
+
 def _mean_peak_deg(k: CyclePeak) -> jnp.ndarray:
     """A cycle peak's mean value (deg) over its counted cycles (`sim.cycle_peak`); 0 without one."""
     return jnp.where(k.count > 0, jnp.degrees(k.value_sum) / jnp.maximum(k.count, 1), 0.0)

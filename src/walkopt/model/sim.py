@@ -353,6 +353,9 @@ def account(sim: Simulator, x: Step) -> Step:
         knee_units_impulse=m.knee_units_impulse + dt * units,
         knee_peak=cycle_peak(m.knee_peak, strike, q0[:, 1], s.data.time, KNEE_PEAK_WINDOW),
         hip_swing=cycle_peak(m.hip_swing, strike, q0[:, 0], s.data.time, HIP_SWING_WINDOW),
+        thigh_swing=cycle_peak(
+            m.thigh_swing, strike, q0[:, 0] - s.data.qpos[2], s.data.time, HIP_SWING_WINDOW
+        ),
         ledger=ledger.post(m.ledger, x.flows, *x.energy),
         fallen=fell & ~done,
         done=done,

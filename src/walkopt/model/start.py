@@ -178,6 +178,7 @@ def _start_metrics(
         knee_units_impulse=zero,
         knee_peak=start_peak(zero),
         hip_swing=start_peak(zero),
+        thigh_swing=start_peak(zero),
         ledger=ledger.init(
             ledger.body_energy(d.qvel, mjx.full_m(sim.mx, d), sim.total_mass, d.subtree_com[1, 2]),
             muscle.tendon_energy(c, l_ce, q),

@@ -83,6 +83,7 @@ class Metrics:
     knee_units_impulse: jnp.ndarray  # N·m·s, the same of sum |knee unit torque| (the knee clutches)
     knee_peak: CyclePeak  # the stance knee flexion peak (first 40 % of the cycle)
     hip_swing: CyclePeak  # the swing hip flexion peak (after 60 % of the cycle)
+    thigh_swing: CyclePeak  # the swing thigh's peak angle from the vertical (the same window)
     ledger: ledger.Ledger  # the energy books (model/ledger.py)
     fallen: jnp.ndarray  # bool
     done: jnp.ndarray  # bool, completed the gait cycles

@@ -29,15 +29,16 @@ DESCRIPTORS: dict[str, Callable[[np.ndarray, Metrics], np.ndarray]] = {
     "knee_peak_pct": lambda x, m: m["knee_peak_pct"],
     "knee_peak_deg": lambda x, m: m["knee_peak_deg"],
     "hip_swing_peak_deg": lambda x, m: m["hip_swing_peak_deg"],
+    "thigh_swing_peak_deg": lambda x, m: m["thigh_swing_peak_deg"],
     "coordinate_0": lambda x, m: x[:, 0],
     "coordinate_1": lambda x, m: x[:, 1],
 }
 """Each descriptor of a batch x [P, dim] from its metrics: the scored rollout's distance over its
 time and over its steps, the stop's share of its stance knee moment (a faller's too), when its
-stance knee flexion peaks (% of the cycle) and how far (deg), its swing hip flexion peak (deg; the
-three 0 for a rollout without a counted cycle), or a test problem's first coordinates. Any other
-descriptor is a parameter's name (the config allows the walking model's): its physical value,
-from the objective's `parameters`."""
+stance knee flexion peaks (% of the cycle) and how far (deg), its swing hip flexion peak and its
+swing thigh's peak from the vertical (deg; the four 0 for a rollout without a counted cycle), or a
+test problem's first coordinates. Any other descriptor is a parameter's name (the config allows
+the walking model's): its physical value, from the objective's `parameters`."""
 
 
 @dataclasses.dataclass(frozen=True)

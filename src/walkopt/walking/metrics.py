@@ -40,6 +40,7 @@ def metrics(
         "knee_peak_pct": cost_mod.knee_peak_pct(m),
         "knee_peak_deg": cost_mod.knee_peak_deg(m),
         "hip_swing_peak_deg": cost_mod.hip_swing_peak_deg(m),
+        "thigh_swing_peak_deg": cost_mod.thigh_swing_peak_deg(m),
         **{f"{ENERGY}{k}": v for k, v in ledger.summary(m.ledger).items()},
     }
 
