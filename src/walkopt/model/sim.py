@@ -324,6 +324,7 @@ def account(sim: Simulator, x: Step) -> Step:
     steps = m.steps + step_r.astype(m.steps.dtype) + step_l.astype(m.steps.dtype)
     cycles = m.cycles + step_r.astype(m.cycles.dtype)
     strike, q0 = jnp.stack([step_r, step_l]), s.data.qpos[3:].reshape(2, 3)
+    thigh = k.hip[2:].reshape(2, 2)[:, 0]  # from the vertical (`start.hip_signals`)
     last_leg = jnp.where(step_r, 0, jnp.where(step_l, 1, m.last_leg))
     work_ce = m.work_ce + jnp.sum(x.flows.ce_pos)
     work_pd = m.work_ankle_pd + dt * jnp.sum(jnp.maximum(a.ankle_pd * k.qd[:, 2], 0.0))
@@ -353,9 +354,7 @@ def account(sim: Simulator, x: Step) -> Step:
         knee_units_impulse=m.knee_units_impulse + dt * units,
         knee_peak=cycle_peak(m.knee_peak, strike, q0[:, 1], s.data.time, KNEE_PEAK_WINDOW),
         hip_swing=cycle_peak(m.hip_swing, strike, q0[:, 0], s.data.time, HIP_SWING_WINDOW),
-        thigh_swing=cycle_peak(
-            m.thigh_swing, strike, q0[:, 0] - s.data.qpos[2], s.data.time, HIP_SWING_WINDOW
-        ),
+        thigh_swing=cycle_peak(m.thigh_swing, strike, thigh, s.data.time, HIP_SWING_WINDOW),
         ledger=ledger.post(m.ledger, x.flows, *x.energy),
         fallen=fell & ~done,
         done=done,
